@@ -1,0 +1,77 @@
+"""Shape, finiteness and definiteness checks shared by every constructor."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import NonFiniteError, ShapeError, WeightError
+
+
+def as_matrix(name: str, value, shape: tuple, *, default_zero: bool = False) -> np.ndarray:
+    """Return ``value`` as a finite float 2-D array of ``shape`` (``None`` entries are free).
+
+    Scalars and 1-D arrays are accepted only where the shape leaves no doubt
+    (a 1-D array of length k fits ``(k, 1)`` or ``(1, k)`` only if the other
+    dimension is pinned to one).
+    """
+    if value is None:
+        if default_zero and None not in shape:
+            return np.zeros(shape)
+        raise ShapeError(name, shape, (), "missing")
+    arr = np.asarray(value)
+    if arr.dtype == object or not np.issubdtype(arr.dtype, np.number):
+        raise ShapeError(name, shape, np.shape(arr), "not a numeric matrix")
+    if np.iscomplexobj(arr):
+        if np.any(np.imag(arr) != 0):
+            raise NonFiniteError(f"matrix {name!r} has complex entries; a real matrix is needed")
+        arr = np.real(arr)
+    arr = np.array(arr, dtype=float)
+    if arr.ndim == 0 and shape == (1, 1):
+        arr = arr.reshape(1, 1)
+    elif arr.ndim == 1:
+        if shape[0] == 1 and (shape[1] is None or shape[1] == arr.size):
+            arr = arr.reshape(1, -1)
+        elif shape[1] == 1 and (shape[0] is None or shape[0] == arr.size):
+            arr = arr.reshape(-1, 1)
+        elif arr.size == 0 and 0 in shape:
+            arr = arr.reshape(tuple(0 if s is None else s for s in shape))
+    if arr.ndim != 2:
+        raise ShapeError(name, shape, arr.shape, "a 2-D matrix is needed")
+    for axis, (want, got) in enumerate(zip(shape, arr.shape, strict=True)):
+        if want is not None and want != got:
+            raise ShapeError(name, shape, arr.shape, f"dimension {axis} differs")
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"matrix {name!r} has NaN or infinite entries")
+    return arr
+
+
+def check_psd(name: str, M: np.ndarray, *, strict: bool = False, rtol: float = 1e-10) -> np.ndarray:
+    """Symmetrise ``M`` and check it is positive semidefinite (definite if ``strict``)."""
+    if M.shape[0] != M.shape[1]:
+        raise ShapeError(name, (M.shape[0], M.shape[0]), M.shape, "a square matrix is needed")
+    asym = np.max(np.abs(M - M.T), initial=0.0)
+    scale = max(1.0, np.max(np.abs(M), initial=0.0))
+    if asym > 1e-8 * scale:
+        raise WeightError(f"matrix {name!r} is not symmetric (max |M - M'| = {asym:.3g})")
+    M = 0.5 * (M + M.T)
+    if M.size == 0:
+        return M
+    lam = np.linalg.eigvalsh(M)
+    tol = rtol * max(1.0, float(np.max(np.abs(lam))))
+    if strict and lam[0] <= tol:
+        raise WeightError(
+            f"matrix {name!r} must be positive definite; smallest eigenvalue is {lam[0]:.3g}"
+        )
+    if lam[0] < -tol * 1e2:
+        raise WeightError(
+            f"matrix {name!r} must be positive semidefinite; smallest eigenvalue is {lam[0]:.3g}"
+        )
+    return M
+
+
+def psd_sqrt(M: np.ndarray) -> np.ndarray:
+    """Symmetric square root of a positive semidefinite matrix (clips tiny negatives)."""
+    if M.size == 0:
+        return M.copy()
+    lam, V = np.linalg.eigh(0.5 * (M + M.T))
+    return (V * np.sqrt(np.clip(lam, 0.0, None))) @ V.T

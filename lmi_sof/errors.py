@@ -1,0 +1,65 @@
+"""Exceptions raised by :mod:`lmi_sof`.
+
+Every exception subclasses a built-in so callers can catch either the specific
+class or the usual ``ValueError`` / ``RuntimeError``.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "LmiSofError",
+    "ShapeError",
+    "NonFiniteError",
+    "WeightError",
+    "DiscreteTimeError",
+    "InfiniteCostError",
+    "NotStabilizingError",
+    "UnsupportedProblemError",
+    "UnknownMethodError",
+]
+
+
+class LmiSofError(Exception):
+    """Base class of every error raised by lmi_sof."""
+
+
+class ShapeError(LmiSofError, ValueError):
+    """A matrix has the wrong shape; the message names it, expected and found."""
+
+    def __init__(self, name: str, expected: tuple, found: tuple, hint: str = ""):
+        self.name, self.expected, self.found = name, tuple(expected), tuple(found)
+        exp = "x".join("?" if e is None else str(e) for e in self.expected)
+        fnd = "x".join(str(f) for f in self.found)
+        msg = f"matrix {name!r} must be {exp}, found {fnd}"
+        super().__init__(msg + (f" ({hint})" if hint else ""))
+
+
+class NonFiniteError(LmiSofError, ValueError):
+    """A matrix holds NaN or infinite entries."""
+
+
+class WeightError(LmiSofError, ValueError):
+    """A weight or covariance is not symmetric positive (semi)definite as required."""
+
+
+class DiscreteTimeError(LmiSofError, ValueError):
+    """Discrete-time data was given where a continuous-time plant is needed."""
+
+
+class InfiniteCostError(LmiSofError, ValueError):
+    """The H2/LQ cost is infinite for every admissible gain (direct feedthrough)."""
+
+
+class NotStabilizingError(LmiSofError, ValueError):
+    """A given gain does not stabilise the closed loop."""
+
+
+class UnsupportedProblemError(LmiSofError, NotImplementedError):
+    """The combination of options asked for is not supported by this method."""
+
+
+class UnknownMethodError(LmiSofError, KeyError):
+    """``solve`` was asked for a method that is not registered."""
+
+    def __str__(self) -> str:  # KeyError quotes its argument; keep the message readable
+        return str(self.args[0]) if self.args else ""

@@ -1,0 +1,17 @@
+"""Example problems: the helicopter (COMPleib HE1), COMPleib, the aircraft GLA model."""
+
+from __future__ import annotations
+
+from .compleib import compleib, compleib_info, compleib_names
+from .helicopter import helicopter
+from .random import random_problem
+
+__all__ = ["helicopter", "compleib", "compleib_names", "compleib_info", "random_problem",
+           "aircraft"]
+
+
+def aircraft(*args, **kwargs):
+    """The regional-aircraft aeroservoelastic model (see :mod:`lmi_sof.models.aircraft`)."""
+    from .aircraft import aircraft as _aircraft
+
+    return _aircraft(*args, **kwargs)

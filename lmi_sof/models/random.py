@@ -1,0 +1,44 @@
+"""Random SOF test plants, reproducible by seed."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..problem import SOFProblem
+
+__all__ = ["random_problem"]
+
+
+def random_problem(n: int, m: int, p: int, *, seed: int = 0, stable: bool = False,
+                   name: str | None = None) -> SOFProblem:
+    """A random LQ-form SOF problem (``Q = I, R = I, X0 = I``), SOF-stabilisable.
+
+    The plant is drawn until the random gain search finds it SOF-stabilisable:
+    ``A`` is Gaussian, shifted so that its abscissa is ``+0.5`` (open-loop
+    unstable) unless ``stable``, and ``B``, ``C`` Gaussian. A stabilising SOF is
+    guaranteed by construction: ``A`` is built as ``A0 + B G* C`` with ``A0``
+    Hurwitz and a random ``G*``, so ``G = G*`` stabilises.
+
+    Returns
+    -------
+    SOFProblem
+        ``meta["G_stab"]`` holds a known stabilising gain.
+    """
+    rng = np.random.default_rng(seed)
+    A0 = rng.standard_normal((n, n)) / np.sqrt(n)
+    A0 -= (np.max(np.linalg.eigvals(A0).real) + 0.2) * np.eye(n)
+    B = rng.standard_normal((n, m))
+    C = rng.standard_normal((p, n))
+    if stable:
+        A, Gs = A0, np.zeros((m, p))
+    else:
+        Gs = rng.standard_normal((m, p)) / np.sqrt(m * p)
+        A = A0 + B @ Gs @ C
+        shift = np.max(np.linalg.eigvals(A).real)
+        if shift < 0.5:  # make it open-loop unstable while G = Gs still stabilises
+            Gs = Gs * 2.0
+            A = A0 + B @ Gs @ C
+    prob = SOFProblem.lq(A, B, C, np.eye(n), np.eye(m), np.eye(n),
+                         name=name or f"rand-n{n}m{m}p{p}s{seed}")
+    prob.meta["G_stab"] = Gs
+    return prob

@@ -1,0 +1,127 @@
+"""Result objects and the status vocabulary shared by every method."""
+
+from __future__ import annotations
+
+from enum import Enum
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import OptimizeResult
+
+__all__ = ["Status", "SOFResult", "History"]
+
+
+class Status(str, Enum):
+    """Why a method stopped. ``str`` subclass: compares equal to its value."""
+
+    CONVERGED = "converged"                  # stopping test met
+    MAX_ITERATIONS = "max_iterations"        # iteration / SDP cap reached
+    TIME_LIMIT = "time_limit"                # time budget used up
+    STALLED = "stalled"                      # no acceptable step / no progress
+    NOT_STABILIZING = "not_stabilizing"      # the given G0 does not stabilise
+    NO_STABILIZING_GAIN = "no_stabilizing_gain"  # initialisation found none
+    INFINITE_COST = "infinite_cost"          # no gain gives a finite H2 cost
+    DESTABILIZED = "destabilized"            # an unsafeguarded iteration left the set
+    INFEASIBLE = "infeasible"                # an SDP was infeasible
+    SOLVER_ERROR = "solver_error"            # an external solver failed
+    UNCERTIFIED = "uncertified"              # an SDP answer failed the numpy re-check
+    UNSUPPORTED = "unsupported"              # the method cannot handle this problem
+
+    def __str__(self) -> str:
+        return self.value
+
+    @property
+    def is_success(self) -> bool:
+        """Only :attr:`CONVERGED` counts as success."""
+        return self is Status.CONVERGED
+
+
+class History(list):
+    """Per-iteration records (dicts); ``.frame()`` gives a pandas DataFrame."""
+
+    def frame(self) -> pd.DataFrame:
+        """The history as a DataFrame, one row per iteration."""
+        return pd.DataFrame(list(self))
+
+
+class SOFResult(OptimizeResult):
+    """Outcome of :func:`lmi_sof.solve`, following scipy's ``OptimizeResult``.
+
+    Attributes
+    ----------
+    G : (m, p) ndarray
+        Physical gain, ``u = -G y`` (the best stabilising gain found; ``nan`` if none).
+    J : float
+        Cost ``J(G)`` recomputed by a Lyapunov solve (``inf`` if not stabilising).
+    status : Status
+        Why the method stopped (see :class:`Status`).
+    success : bool
+        ``status == "converged"``.
+    message : str
+        Human-readable reason.
+    nit : int
+        Iterations of the main loop (Newton steps, SDPs, ...).
+    history : pandas.DataFrame
+        Per-iteration trace; columns depend on the method (``J``, ``grad_norm``,
+        ``time`` always; ``bound`` for LMI methods).
+    x : ndarray
+        Free gain parameters (scipy convention).
+    jac : ndarray
+        Gradient with respect to ``x`` at the end.
+    grad_norm : float
+        ``||jac||``.
+    nfev, nlyap, nsdp : int
+        Cost evaluations, Lyapunov solves, SDP solves.
+    time : float
+        Wall-clock seconds.
+    method : str
+    bound : float, optional
+        Certified upper bound on ``J`` (LMI methods).
+    G0 : ndarray or None
+        The start actually used.
+    info : dict
+        Method-specific extras (solver settings, continuation stages, ...).
+    """
+
+    def __repr__(self) -> str:
+        keys = ["method", "status", "J", "nit", "time"]
+        body = ", ".join(f"{k}={self.get(k)!r}" for k in keys if k in self)
+        return f"SOFResult({body})"
+
+
+def make_result(
+    *,
+    problem,
+    method: str,
+    G,
+    J: float,
+    status: Status,
+    message: str,
+    nit: int,
+    history: list,
+    time: float,
+    x=None,
+    jac=None,
+    nfev: int = 0,
+    nlyap: int = 0,
+    nsdp: int = 0,
+    G0=None,
+    bound: float | None = None,
+    info: dict | None = None,
+) -> SOFResult:
+    """Assemble an :class:`SOFResult` with every field present (internal helper)."""
+    m, p = problem.gain_shape
+    G = np.full((m, p), np.nan) if G is None else np.asarray(G, dtype=float)
+    jac = np.full(problem.n_free, np.nan) if jac is None else np.asarray(jac, dtype=float)
+    status = Status(status)
+    res = SOFResult(
+        G=G, J=float(J), status=status, success=status.is_success, message=message,
+        nit=int(nit), history=pd.DataFrame(list(history)), x=x, jac=jac,
+        grad_norm=float(np.linalg.norm(jac)) if jac.size else 0.0, fun=float(J),
+        nfev=int(nfev), nlyap=int(nlyap), nsdp=int(nsdp), time=float(time), method=method,
+        G0=None if G0 is None else np.asarray(G0, dtype=float), info=dict(info or {}),
+        problem=problem.name,
+    )
+    if bound is not None:
+        res["bound"] = float(bound)
+    return res
