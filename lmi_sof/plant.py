@@ -194,7 +194,7 @@ class Plant:
                    Dyd=D[np.ix_(y, d)], Dyn=D[np.ix_(y, nz)], Cz=Cz, Dzu=Dzu, Dzd=Dzd)
 
     def to_statespace(self):
-        """The plant as a python-control ``StateSpace`` with inputs ``[u, d, n]``, outputs ``[y, z]``."""
+        """The plant as a python-control ``StateSpace``: inputs [u, d, n], outputs [y, z]."""
         import control
 
         Z = np.zeros

@@ -321,15 +321,41 @@ class SOFProblem:
         return self._replace(mask=np.asarray(mask, bool))
 
     def _replace(self, **changes) -> SOFProblem:
-        kw = {k: getattr(self, k) for k in ("A", "B", "C", "B1", "C1", "D11", "D12", "D21",
-                                            "Dyu", "mask", "setting", "feedthrough", "name", "plant",
-                                            "meta")}
+        keys = ("A", "B", "C", "B1", "C1", "D11", "D12", "D21", "Dyu", "mask", "setting",
+                "feedthrough", "name", "plant", "meta")
+        kw = {k: getattr(self, k) for k in keys}
         kw.update(changes)
-        return SOFProblem(**kw)
+        new = SOFProblem(**kw)
+        if "mask" not in changes:
+            # derived problems (shift, weights, regularisation) keep the same admissible gain
+            # set; sharing the basis keeps θ meaning the same gain in both
+            new.__dict__["parametrization"] = self.parametrization
+            object.__setattr__(new, "_infinite_reason", self.infinite_cost_reason)
+        return new
 
     def shifted(self, sigma: float) -> SOFProblem:
         """The problem with ``A - sigma I`` (shift homotopy)."""
         return self._replace(A=self.A - sigma * np.eye(self.n))
+
+    def regularized(self, eps: float = 1e-2) -> SOFProblem:
+        """The problem with ``Qxx + e_q I`` and ``Sxx + e_s I`` (``e`` relative to mean diagonals).
+
+        With singular ``Sxx`` (or ``Qxx``) the cost can stay finite up to the
+        boundary of the stabilising set, so an optimum may have no stability
+        margin; the regularised cost tends to infinity at the boundary. Used by
+        the continuation stages, never for the reported optimum.
+        """
+        n = self.n
+        e_q = eps * max(float(np.trace(self.Qxx)) / n, 1e-12)
+        e_s = eps * max(float(np.trace(self.Sxx)) / n, 1e-12)
+        q = self.B1.shape[1]
+        return self._replace(
+            B1=np.hstack([self.B1, np.sqrt(e_s) * np.eye(n)]),
+            D21=np.hstack([self.D21, np.zeros((self.p, n))]),
+            C1=np.vstack([self.C1, np.sqrt(e_q) * np.eye(n)]),
+            D12=np.vstack([self.D12, np.zeros((n, self.m))]),
+            D11=np.block([[self.D11, np.zeros((self.D11.shape[0], n))],
+                          [np.zeros((n, q)), np.zeros((n, n))]]))
 
     def with_control_weight(self, rho: float) -> SOFProblem:
         """The problem with the control part of the cost scaled: ``Quu -> Quu + (rho-1) Quu``.

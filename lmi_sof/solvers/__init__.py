@@ -7,8 +7,19 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..errors import LmiSofError, UnknownMethodError, UnsupportedProblemError
+from ..errors import (
+    DiscreteTimeError,
+    LmiSofError,
+    NonFiniteError,
+    ShapeError,
+    UnknownMethodError,
+    UnsupportedProblemError,
+    WeightError,
+)
 from ..result import SOFResult, Status, make_result
+
+# bad input is the caller's to fix: these propagate; everything else becomes a status
+_INPUT_ERRORS = (ShapeError, NonFiniteError, WeightError, DiscreteTimeError)
 
 __all__ = ["solve", "register", "available_methods"]
 
@@ -89,6 +100,8 @@ def solve(problem, method: str = "newton", G0=None, **options) -> SOFResult:
     except TypeError as exc:
         if "unexpected keyword" in str(exc):
             raise TypeError(f"method {method!r}: {exc}") from None
+        raise
+    except _INPUT_ERRORS:
         raise
     except UnsupportedProblemError as exc:
         return make_result(problem=problem, method=method, G=None, J=np.inf,

@@ -1,0 +1,145 @@
+"""A safeguarded descent loop on ``J(θ)`` shared by Newton, Anderson-Moore and Levine-Athans.
+
+Every trial point is checked for closed-loop stability (``J = inf`` outside the
+stabilising set), so backtracking never accepts a destabilising step.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..cost import CostModel, CostPoint
+from ..result import Status
+
+__all__ = ["DescentOutcome", "descent"]
+
+# Armijo slack for rounding: near the optimum J changes by O(eps |J|) only
+_ROUNDING = 64 * np.finfo(float).eps
+
+
+@dataclass
+class Direction:
+    """A search direction and what the Hessian looked like when it was made."""
+
+    d: np.ndarray
+    lam_min: float = np.nan
+    modified: bool = False
+
+
+@dataclass
+class DescentOutcome:
+    """Where a descent loop ended."""
+
+    theta: np.ndarray
+    point: CostPoint
+    status: Status
+    message: str
+    nit: int
+    history: list = field(default_factory=list)
+
+
+def descent(
+    model: CostModel,
+    theta0: np.ndarray,
+    direction: Callable[[CostPoint, np.ndarray], Direction],
+    *,
+    tol: float = 1e-8,
+    maxiter: int = 100,
+    time_limit: float | None = None,
+    line_search: bool = True,
+    c1: float = 1e-4,
+    max_backtrack: int = 60,
+    fallback: Callable[[CostPoint, np.ndarray], Direction] | None = None,
+    t_start: float | None = None,
+    stage: str = "",
+    history: list | None = None,
+) -> DescentOutcome:
+    """Minimise ``J`` from ``theta0`` along ``direction`` with a stability-preserving search.
+
+    Parameters
+    ----------
+    model : CostModel
+    theta0 : ndarray
+        Start; must be stabilising.
+    direction : callable
+        ``direction(point, grad) -> Direction``.
+    tol : float
+        Stop when ``||∇J|| <= tol * max(1, J)``.
+    line_search : bool
+        ``False``: take the full step and stop with ``destabilized`` if it leaves
+        the stabilising set (the unsafeguarded Levine-Athans iteration).
+    fallback : callable, optional
+        A direction tried when the line search fails along the main one.
+    """
+    t0 = time.perf_counter() if t_start is None else t_start
+    hist = [] if history is None else history
+    theta = np.asarray(theta0, dtype=float).copy()
+    pt = model.point_theta(theta)
+    if not pt.stable:
+        return DescentOutcome(theta, pt, Status.NOT_STABILIZING,
+                              f"the start gain does not stabilise (abscissa {pt.abscissa:.3g})",
+                              0, hist)
+    k = 0
+    step_t, step_norm, info = np.nan, np.nan, Direction(np.zeros(0))
+    while True:
+        g = model.grad(pt)
+        gn = float(np.linalg.norm(g))
+        hist.append({"stage": stage, "iter": k, "J": pt.J, "grad_norm": gn, "step": step_t,
+                     "step_norm": step_norm, "lam_min": info.lam_min, "modified": info.modified,
+                     "abscissa": pt.abscissa, "time": time.perf_counter() - t0,
+                     "nlyap": model.nlyap, "nfev": model.nfev})
+        if gn <= tol * max(1.0, pt.J):
+            return DescentOutcome(theta, pt, Status.CONVERGED,
+                                  f"||grad J|| = {gn:.3g} <= tol * max(1, J)", k, hist)
+        if k >= maxiter:
+            return DescentOutcome(theta, pt, Status.MAX_ITERATIONS,
+                                  f"{maxiter} iterations reached (||grad J|| = {gn:.3g})", k, hist)
+        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+            return DescentOutcome(theta, pt, Status.TIME_LIMIT,
+                                  f"time limit {time_limit:g} s reached", k, hist)
+        info = direction(pt, g)
+        slope = float(g @ info.d)
+        if not line_search:
+            trial = theta + info.d
+            new = model.point_theta(trial)
+            if not new.stable:
+                return DescentOutcome(theta, pt, Status.DESTABILIZED,
+                                      "the full step left the stabilising set", k, hist)
+            theta, pt, step_t, step_norm = trial, new, 1.0, float(np.linalg.norm(info.d))
+            k += 1
+            continue
+        accepted = None
+        for cand in (info, None):
+            if cand is None:
+                if fallback is None:
+                    break
+                cand = fallback(pt, g)
+                slope = float(g @ cand.d)
+                info = cand
+            if not slope < 0:
+                continue
+            t = 1.0
+            for _ in range(max_backtrack):
+                trial = theta + t * cand.d
+                new = model.point_theta(trial)
+                if new.stable and new.J <= pt.J + c1 * t * slope + _ROUNDING * abs(pt.J):
+                    accepted = (trial, new, t, float(np.linalg.norm(t * cand.d)))
+                    break
+                if new.stable:  # safeguarded quadratic interpolation of J along the ray
+                    denom = 2.0 * (new.J - pt.J - slope * t)
+                    t_q = -slope * t * t / denom if denom > 0 else 0.5 * t
+                    t = float(np.clip(t_q, 0.1 * t, 0.5 * t))
+                else:
+                    t *= 0.5
+            if accepted is not None:
+                break
+        if accepted is None:
+            return DescentOutcome(theta, pt, Status.STALLED,
+                                  f"line search found no decrease (||grad J|| = {gn:.3g}, "
+                                  f"J = {pt.J:.10g})", k, hist)
+        theta, pt, step_t, step_norm = accepted
+        k += 1

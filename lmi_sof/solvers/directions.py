@@ -1,0 +1,48 @@
+"""Search directions on ``J(θ)``: modified Newton and Anderson-Moore."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..cost import CostModel, CostPoint
+from .descent import Direction
+
+__all__ = ["newton_direction", "anderson_moore_direction"]
+
+
+def newton_direction(model: CostModel, *, delta: float = 1e-8):
+    """Newton direction with eigenvalue modification ``λ -> max(|λ|, δ λ_max)``.
+
+    Where the Hessian is indefinite or nearly singular, the eigenvalue
+    modification gives a descent direction that still uses the curvature
+    information (Nocedal & Wright §3.4).
+    """
+
+    def direction(pt: CostPoint, g: np.ndarray) -> Direction:
+        H = model.hess(pt)
+        lam, V = np.linalg.eigh(H)
+        floor = delta * max(float(np.max(np.abs(lam))), np.finfo(float).tiny)
+        lam_mod = np.maximum(np.abs(lam), floor)
+        modified = bool(np.any(lam < floor))
+        d = -V @ ((V.T @ g) / lam_mod)
+        return Direction(d=d, lam_min=float(lam[0]), modified=modified)
+
+    return direction
+
+
+def anderson_moore_direction(model: CostModel):
+    """Anderson-Moore / Moerder-Calise direction ``-H0^{-1} ∇J``.
+
+    ``H0 = 2 (Quu ⊗ CSC' + B'PB ⊗ Syy)`` (positive semidefinite part of the
+    Hessian). Unstructured and with ``Syy = 0`` this is exactly
+    ``ΔG = Quu^{-1}(B'P + Qxu') S C'(CSC')^{-1} - G``; with a mask it is the same
+    quadratic model restricted to the free entries, so it stays a descent direction.
+    """
+
+    def direction(pt: CostPoint, g: np.ndarray) -> Direction:
+        H0 = model.gauss_newton_part(pt)
+        reg = 1e-12 * max(float(np.trace(H0)), np.finfo(float).tiny)
+        d = -np.linalg.solve(H0 + reg * np.eye(H0.shape[0]), g)
+        return Direction(d=d)
+
+    return direction
