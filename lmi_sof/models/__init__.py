@@ -7,7 +7,7 @@ from .helicopter import helicopter
 from .random import random_problem
 
 __all__ = ["helicopter", "compleib", "compleib_names", "compleib_info", "random_problem",
-           "aircraft"]
+           "aircraft", "crm"]
 
 
 def aircraft(*args, **kwargs):
@@ -15,3 +15,10 @@ def aircraft(*args, **kwargs):
     from .aircraft import aircraft as _aircraft
 
     return _aircraft(*args, **kwargs)
+
+
+def crm(*args, **kwargs):
+    """The DLR-FT CRM gust-load-alleviation benchmark (see :mod:`lmi_sof.models.crm`)."""
+    from .crm import crm as _crm
+
+    return _crm(*args, **kwargs)
