@@ -11,13 +11,12 @@ __all__ = ["random_problem"]
 
 def random_problem(n: int, m: int, p: int, *, seed: int = 0, stable: bool = False,
                    name: str | None = None) -> SOFProblem:
-    """A random LQ-form SOF problem (``Q = I, R = I, X0 = I``), SOF-stabilisable.
+    """A random LQ-form SOF problem (``Q = I, R = I, X0 = I``), SOF-stabilisable by construction.
 
-    The plant is drawn until the random gain search finds it SOF-stabilisable:
-    ``A`` is Gaussian, shifted so that its abscissa is ``+0.5`` (open-loop
-    unstable) unless ``stable``, and ``B``, ``C`` Gaussian. A stabilising SOF is
-    guaranteed by construction: ``A`` is built as ``A0 + B G* C`` with ``A0``
-    Hurwitz and a random ``G*``, so ``G = G*`` stabilises.
+    ``A = A0 + B G* C`` with ``A0`` Gaussian shifted to be Hurwitz (abscissa
+    ``-0.2``) and ``B``, ``C``, ``G*`` Gaussian, so ``u = -G* y`` stabilises;
+    ``G*`` is doubled once if ``A`` came out with abscissa below ``0.5`` (most
+    draws are then open-loop unstable). With ``stable=True``, ``A = A0``.
 
     Returns
     -------
