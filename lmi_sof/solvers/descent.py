@@ -53,6 +53,7 @@ def descent(
     line_search: bool = True,
     c1: float = 1e-4,
     max_backtrack: int = 60,
+    t_min: float = 1e-10,
     fallback: Callable[[CostPoint, np.ndarray], Direction] | None = None,
     t_start: float | None = None,
     stage: str = "",
@@ -72,6 +73,9 @@ def descent(
     line_search : bool
         ``False``: take the full step and stop with ``destabilized`` if it leaves
         the stabilising set (the unsafeguarded Levine-Athans iteration).
+    t_min : float
+        Smallest step length tried; a search that needs less has hit the
+        precision limit of ``J`` and the loop stops with ``stalled``.
     fallback : callable, optional
         A direction tried when the line search fails along the main one.
     """
@@ -124,6 +128,8 @@ def descent(
                 continue
             t = 1.0
             for _ in range(max_backtrack):
+                if t < t_min:  # below this J's rounding noise decides, not the model
+                    break
                 trial = theta + t * cand.d
                 new = model.point_theta(trial)
                 if new.stable and new.J <= pt.J + c1 * t * slope + _ROUNDING * abs(pt.J):

@@ -10,7 +10,7 @@ from .descent import Direction
 __all__ = ["newton_direction", "anderson_moore_direction"]
 
 
-def newton_direction(model: CostModel, *, delta: float = 1e-8):
+def newton_direction(model: CostModel, *, delta: float = 1e-12):
     """Newton direction with eigenvalue modification ``λ -> max(|λ|, δ λ_max)``.
 
     Where the Hessian is indefinite or nearly singular, the eigenvalue

@@ -65,7 +65,7 @@ def run_descent_method(problem, G0, *, method: str, make_direction, make_fallbac
 
 @register("newton")
 def newton(problem, G0=None, *, tol: float = 1e-8, maxiter: int = 100,
-           time_limit: float | None = None, delta: float = 1e-8,
+           time_limit: float | None = None, delta: float = 1e-12,
            continuation: str = "shift") -> SOFResult:
     """Newton's method on ``J(θ)`` with the analytic Hessian.
 
