@@ -15,7 +15,11 @@ def newton_direction(model: CostModel, *, delta: float = 1e-12):
 
     Where the Hessian is indefinite or nearly singular, the eigenvalue
     modification gives a descent direction that still uses the curvature
-    information (Nocedal & Wright §3.4).
+    information (Nocedal & Wright §3.4). The floor is applied to positive
+    eigenvalues too: on the hard COMPleib cases (AC18, TF1, NN9, DIS1) a floor
+    of ``1e-12 max|λ|`` reached lower costs than the unmodified Newton step on
+    a definite but nearly singular Hessian, which takes huge steps along
+    nearly flat directions (measured side by side, see the issue notes).
     """
 
     def direction(pt: CostPoint, g: np.ndarray) -> Direction:
