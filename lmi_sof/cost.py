@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import matrix_balance
 
 from .errors import NotStabilizingError
 from .lyapunov import SchurLyapunov
@@ -66,11 +67,31 @@ class CostModel:
     Counts the Lyapunov solves (``nlyap``) and cost evaluations (``nfev``).
     Outside the stabilising set ``J = inf`` and the derivatives are ``nan``
     arrays (never an exception).
+
+    The solves run on a diagonally balanced copy ``work`` of the problem
+    (``x = diag(state_scaling) x~``); ``CostPoint.P`` and ``.S`` are in those
+    coordinates (``P = T^-1 P~ T^-1``, ``S = T S~ T`` with ``T = diag(state_scaling)``).
     """
 
-    def __init__(self, problem):
+    def __init__(self, problem, *, balance: bool = True):
         self.problem = problem
         self.param = problem.parametrization
+        # J and its derivatives in G are invariant under a state similarity; a diagonal
+        # (power-of-2, hence exact) balancing of A keeps P and S well conditioned on
+        # aeroelastic models whose states differ by many orders of magnitude
+        self.state_scaling = np.ones(problem.n)
+        self.work = problem
+        if balance:
+            _, (scale, _) = matrix_balance(problem.A, permute=False, separate=True)
+            # only badly scaled models: balancing A is not balancing A - BGC, and on
+            # well-scaled problems it can cost accuracy near the optimum
+            if scale.max() / scale.min() >= 1e3:
+                self.state_scaling = scale
+                T, Ti = scale, 1.0 / scale
+                self.work = problem._replace(
+                    A=Ti[:, None] * problem.A * T[None, :], B=Ti[:, None] * problem.B,
+                    B1=Ti[:, None] * problem.B1, C=problem.C * T[None, :],
+                    C1=problem.C1 * T[None, :])
         self.nlyap = 0
         self.nfev = 0
         self._cache: tuple[bytes, CostPoint] | None = None
@@ -82,7 +103,7 @@ class CostModel:
         key = G_hat.tobytes()
         if self._cache is not None and self._cache[0] == key:
             return self._cache[1]
-        pr = self.problem
+        pr = self.work
         self.nfev += 1
         if not np.all(np.isfinite(G_hat)):
             pt = CostPoint(G_hat, None, False, np.inf, np.inf)
@@ -101,7 +122,7 @@ class CostModel:
         return self.point(self.param.gain(theta))
 
     def _evaluate(self, G_hat, G) -> CostPoint:
-        pr = self.problem
+        pr = self.work
         A, B, C = pr.A, pr.B, pr.C
         Acl = A - B @ G @ C
         if not np.all(np.isfinite(Acl)):
@@ -124,7 +145,7 @@ class CostModel:
 
     # -------------------------------------------------------- pieces
     def _EFK(self, pt: CostPoint):
-        pr = self.problem
+        pr = self.work
         E = pr.Quu @ pt.G @ pr.C - pr.Qxu.T - pr.B.T @ pt.P
         F = pr.B @ pt.G @ pr.Syy - pr.Syx.T
         K = pt.S @ pr.C.T - F
@@ -132,7 +153,7 @@ class CostModel:
 
     def _chain(self, pt: CostPoint):
         """``T`` and ``U`` of ``dG = T dĜ U`` (identity when ``Dyu = 0``)."""
-        pr = self.problem
+        pr = self.work
         if not pr.has_dyu:
             return None, None
         T = np.linalg.inv(np.eye(pr.m) + pt.G_hat @ pr.Dyu)
@@ -141,7 +162,7 @@ class CostModel:
 
     def _directions(self, pt: CostPoint) -> tuple[np.ndarray, np.ndarray]:
         """Free directions in Ĝ space (k, m, p) and their images in G space."""
-        m, p = self.problem.gain_shape
+        m, p = self.work.gain_shape
         D = self.param.N.T.reshape(-1, m, p)
         T, U = self._chain(pt)
         if T is None:
@@ -151,9 +172,9 @@ class CostModel:
     def grad_G(self, pt: CostPoint) -> np.ndarray:
         """Gradient with respect to the transformed gain ``G`` (m x p)."""
         if not pt.stable:
-            return np.full(self.problem.gain_shape, np.nan)
+            return np.full(self.work.gain_shape, np.nan)
         if pt._grad_G is None:
-            pr = self.problem
+            pr = self.work
             E, F, _ = self._EFK(pt)
             pt._grad_G = 2.0 * (E @ pt.S @ pr.C.T + pr.B.T @ pt.P @ F)
         return pt._grad_G
@@ -179,7 +200,7 @@ class CostModel:
             return np.full((k, k), np.nan)
         if pt._hess is not None:
             return pt._hess
-        pr = self.problem
+        pr = self.work
         lyap = pt.lyap
         E, F, K = self._EFK(pt)
         D, Dg = self._directions(pt)
@@ -206,7 +227,7 @@ class CostModel:
         T, U = self._chain(pt)
         Gt = T.T @ self.grad_G(pt) @ U.T
         # tot[j, i] = <Gt, D_j Dyu T D_i>
-        tot = np.einsum("jab,bc,icd,ad->ji", D, self.problem.Dyu @ T, D, Gt)
+        tot = np.einsum("jab,bc,icd,ad->ji", D, self.work.Dyu @ T, D, Gt)
         return -(tot + tot.T)
 
     def hessp(self, pt: CostPoint, v: np.ndarray) -> np.ndarray:
@@ -214,7 +235,7 @@ class CostModel:
         k = self.param.size
         if not pt.stable:
             return np.full(k, np.nan)
-        pr = self.problem
+        pr = self.work
         m, p = pr.gain_shape
         E, F, K = self._EFK(pt)
         Dh = (self.param.N @ np.asarray(v, dtype=float)).reshape(m, p)
@@ -239,7 +260,7 @@ class CostModel:
 
         Its inverse applied to ``-∇J`` is the Anderson-Moore / Moerder-Calise direction.
         """
-        pr = self.problem
+        pr = self.work
         _, Dg = self._directions(pt)
         Jg = Dg.reshape(self.param.size, -1)
         CSC = pr.C @ pt.S @ pr.C.T

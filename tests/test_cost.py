@@ -5,7 +5,7 @@ from __future__ import annotations
 import control
 import numpy as np
 import pytest
-from conftest import random_plant_problem
+from sof_fixtures import random_plant_problem
 
 import lmi_sof
 from lmi_sof.cost import CostModel

@@ -11,14 +11,14 @@ __all__ = ["helicopter", "compleib", "compleib_names", "compleib_info", "random_
 
 
 def aircraft(*args, **kwargs):
-    """The regional-aircraft aeroservoelastic model (see :mod:`lmi_sof.models.aircraft`)."""
-    from .aircraft import aircraft as _aircraft
+    """The regional-aircraft aeroservoelastic model (see :mod:`lmi_sof.models.gra`)."""
+    from .gra import aircraft as _aircraft
 
     return _aircraft(*args, **kwargs)
 
 
 def crm(*args, **kwargs):
-    """The DLR-FT CRM gust-load-alleviation benchmark (see :mod:`lmi_sof.models.crm`)."""
-    from .crm import crm as _crm
+    """The DLR-FT CRM gust-load-alleviation benchmark (see :mod:`lmi_sof.models.crm_gla`)."""
+    from .crm_gla import crm as _crm
 
     return _crm(*args, **kwargs)

@@ -17,8 +17,12 @@ from ..result import Status
 
 __all__ = ["DescentOutcome", "descent"]
 
-# Armijo slack for rounding: near the optimum J changes by O(eps |J|) only
-_ROUNDING = 64 * np.finfo(float).eps
+# Armijo slack for the full step: near the optimum J (a trace of Lyapunov solutions) is
+# only accurate to about cond * eps relative, so the exact Newton step may not show a
+# decrease; accepting it costs nothing when the gradient keeps falling
+_FULL_STEP_SLACK = 1e-12
+# iterations with neither a measurable change of J nor of ||grad J|| before "stalled"
+_NO_PROGRESS = 3
 
 
 @dataclass
@@ -89,9 +93,15 @@ def descent(
                               0, hist)
     k = 0
     step_t, step_norm, info = np.nan, np.nan, Direction(np.zeros(0))
+    stuck, last_J, last_gn = 0, np.inf, np.inf
     while True:
         g = model.grad(pt)
         gn = float(np.linalg.norm(g))
+        if abs(last_J - pt.J) <= _FULL_STEP_SLACK * abs(pt.J) and gn >= 0.99 * last_gn:
+            stuck += 1
+        else:
+            stuck = 0
+        last_J, last_gn = pt.J, gn
         hist.append({"stage": stage, "iter": k, "J": pt.J, "grad_norm": gn, "step": step_t,
                      "step_norm": step_norm, "lam_min": info.lam_min, "modified": info.modified,
                      "abscissa": pt.abscissa, "time": time.perf_counter() - t0,
@@ -99,6 +109,11 @@ def descent(
         if gn <= tol * max(1.0, pt.J):
             return DescentOutcome(theta, pt, Status.CONVERGED,
                                   f"||grad J|| = {gn:.3g} <= tol * max(1, J)", k, hist)
+        if stuck >= _NO_PROGRESS:
+            return DescentOutcome(theta, pt, Status.STALLED,
+                                  f"precision limit: J has not changed measurably in "
+                                  f"{_NO_PROGRESS} iterations (||grad J|| = {gn:.3g}, "
+                                  f"J = {pt.J:.12g})", k, hist)
         if k >= maxiter:
             return DescentOutcome(theta, pt, Status.MAX_ITERATIONS,
                                   f"{maxiter} iterations reached (||grad J|| = {gn:.3g})", k, hist)
@@ -132,7 +147,11 @@ def descent(
                     break
                 trial = theta + t * cand.d
                 new = model.point_theta(trial)
-                if new.stable and new.J <= pt.J + c1 * t * slope + _ROUNDING * abs(pt.J):
+                # the rounding slack only for the full step: near the optimum the Newton
+                # step is right even when J cannot resolve its decrease; a shortened step
+                # must decrease J for real, or the loop would creep on rounding noise
+                slack = _FULL_STEP_SLACK * abs(pt.J) if t == 1.0 else 0.0
+                if new.stable and new.J <= pt.J + c1 * t * slope + slack:
                     accepted = (trial, new, t, float(np.linalg.norm(t * cand.d)))
                     break
                 if new.stable:  # safeguarded quadratic interpolation of J along the ray

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_plant_problem
+from sof_fixtures import random_plant_problem
 
 import lmi_sof
 from lmi_sof.bounds import lqr_solution

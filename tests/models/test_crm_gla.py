@@ -1,4 +1,4 @@
-"""The DLR-FT CRM GLA benchmark loader (``lmi_sof.models.crm``)."""
+"""The DLR-FT CRM GLA benchmark loader (``lmi_sof.models.crm_gla``)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import scipy.linalg as sla
 
 from lmi_sof import solve
 from lmi_sof.cost import cost
-from lmi_sof.models import crm as crm_mod
-from lmi_sof.models.crm import (
+from lmi_sof.models import crm_gla as crm_mod
+from lmi_sof.models.crm_gla import (
     COMMANDS,
     DEFAULT_MEASUREMENTS,
     DEFAULT_PERFORMANCE,

@@ -13,7 +13,7 @@ names come from ``initialization/CRM/Load_ModelDescriptionLists_CRM.m``.
 of the sensor and load outputs this module can use (:data:`STORED_OUTPUTS`) and
 the names. Rebuild it from a checkout of the benchmark with::
 
-    python -m lmi_sof.models.crm /path/to/GLA-Benchmark-files
+    python -m lmi_sof.models.crm_gla /path/to/GLA-Benchmark-files
 
 where the folder holds ``C2_M0_86_9100m.mat`` and
 ``Load_ModelDescriptionLists_CRM.m`` (see :func:`build_crm_data`).
@@ -495,6 +495,6 @@ def crm(
     return prob
 
 
-if __name__ == "__main__":  # python -m lmi_sof.models.crm [source_dir]
+if __name__ == "__main__":  # python -m lmi_sof.models.crm_gla [source_dir]
     src = sys.argv[1] if len(sys.argv) > 1 else "/work/shared/data/crm_gla"
     print(f"wrote {build_crm_data(src)}")

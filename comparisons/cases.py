@@ -1,0 +1,201 @@
+"""Case registry: HE1 (lq, h2), the 62 COMPleib problems, the aircraft model, random plants.
+
+Case names
+----------
+``HE1-lq``, ``HE1-h2``
+    :func:`lmi_sof.models.helicopter` with ``weights="lq"`` / ``"h2"``.
+``AC1``, ``HE1``, ..., any COMPleib name
+    :func:`lmi_sof.models.compleib` (REA4 and DIS5 are discrete-time: ``skipped`` rows).
+``aircraft`` or ``aircraft[key=value,...]``
+    :func:`lmi_sof.models.gra` with the given keyword arguments; reported
+    ``unavailable`` when the model cannot be imported or built.
+``rand[n=6,m=2,p=2,seed=0]``
+    :func:`lmi_sof.models.random_problem`.
+
+Groups (usable wherever a case list is accepted): ``default``, ``he1``, ``compleib``,
+``small`` (COMPleib with n <= 10), ``all``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .methods import _split_top, parse_method
+
+__all__ = ["CaseSpec", "CaseUnavailable", "build", "case_hash", "case_info", "expand_cases",
+           "REFERENCE_J", "DEFAULT_CASES", "CASE_GROUPS"]
+
+#: Published optima used as J_best floor by the judge (seed / thesis notes, issue 2).
+REFERENCE_J: dict[str, float] = {"HE1-lq": 13.31145053, "HE1-h2": 0.0090942906}
+
+#: COMPleib subset of the default main job: small, varied, includes skips and hard cases.
+DEFAULT_COMPLEIB = ("AC1", "AC2", "AC5", "AC6", "AC15", "HE2", "HE3", "HE4", "REA1", "REA2",
+                    "DIS1", "DIS2", "NN1", "NN5", "NN9", "TF1", "AC4", "REA4")
+
+DEFAULT_CASES = ("HE1-lq", "HE1-h2", *DEFAULT_COMPLEIB, "aircraft")
+
+
+class CaseUnavailable(RuntimeError):
+    """A case that cannot be built here (skipped row with this reason)."""
+
+
+@dataclass(frozen=True)
+class CaseSpec:
+    """A case name with its family and builder arguments.
+
+    Attributes
+    ----------
+    name : str
+        Canonical case name (used as the ``case`` column).
+    family : str
+        ``"helicopter"``, ``"compleib"``, ``"aircraft"`` or ``"random"``.
+    kwargs : dict
+        Builder keyword arguments.
+    """
+
+    name: str
+    family: str
+    kwargs: dict = field(default_factory=dict)
+
+
+def _compleib_names() -> list[str]:
+    from lmi_sof.models import compleib_names
+
+    return compleib_names()
+
+
+def parse_case(name: str) -> CaseSpec:
+    """Parse one case name into a :class:`CaseSpec` (no building).
+
+    Raises
+    ------
+    ValueError
+        Unknown case name.
+    """
+    spec = parse_method(name)  # same ``name[k=v]`` grammar
+    base = spec.name
+    if base.upper() in ("HE1-LQ", "HE1-H2"):
+        return CaseSpec(f"HE1-{base[-2:].lower()}", "helicopter",
+                        {"weights": base[-2:].lower()})
+    if base.lower() == "aircraft":
+        return CaseSpec(spec.label, "aircraft", dict(spec.options))
+    if base.lower() in ("rand", "random"):
+        opts = {"n": 6, "m": 2, "p": 2, "seed": 0, **spec.options}
+        label = "rand[" + ",".join(f"{k}={opts[k]}" for k in ("n", "m", "p", "seed")) + "]"
+        return CaseSpec(label, "random", opts)
+    names = {n.upper(): n for n in _compleib_names()}
+    if base.upper() in names:
+        return CaseSpec(names[base.upper()], "compleib", {})
+    raise ValueError(f"unknown case {name!r}: use HE1-lq, HE1-h2, a COMPleib name, "
+                     "aircraft[...], rand[n=..,m=..,p=..,seed=..] or a group "
+                     f"({', '.join(CASE_GROUPS)})")
+
+
+def _group(name: str) -> list[str]:
+    if name == "default":
+        return list(DEFAULT_CASES)
+    if name == "he1":
+        return ["HE1-lq", "HE1-h2"]
+    if name == "compleib":
+        return _compleib_names()
+    if name == "small":
+        from lmi_sof.models import compleib_info
+
+        return [n for n in _compleib_names() if compleib_info(n)["n"] <= 10]
+    if name == "all":
+        return ["HE1-lq", "HE1-h2", *_compleib_names(), "aircraft"]
+    raise KeyError(name)
+
+
+CASE_GROUPS = ("default", "he1", "compleib", "small", "all")
+
+
+def expand_cases(items: list[str] | str) -> list[CaseSpec]:
+    """Expand case names and groups (comma-separated allowed) into unique specs."""
+    if isinstance(items, str):
+        items = [items]
+    out: list[CaseSpec] = []
+    for item in items:
+        for tok in _split_top(item):
+            names = _group(tok) if tok in CASE_GROUPS else [tok]
+            out.extend(parse_case(n) for n in names)
+    seen, unique = set(), []
+    for c in out:
+        if c.name not in seen:
+            seen.add(c.name)
+            unique.append(c)
+    return unique
+
+
+def build(spec: CaseSpec):
+    """Build the :class:`lmi_sof.SOFProblem` of a case.
+
+    Raises
+    ------
+    CaseUnavailable
+        The case cannot be built here (discrete-time COMPleib model, aircraft model
+        missing or failing); the message is the reason recorded in the row.
+    """
+    import lmi_sof
+    from lmi_sof.errors import DiscreteTimeError
+
+    if spec.family == "helicopter":
+        return lmi_sof.models.helicopter(spec.kwargs["weights"])
+    if spec.family == "compleib":
+        try:
+            return lmi_sof.models.compleib(spec.name)
+        except DiscreteTimeError as exc:
+            raise CaseUnavailable(f"discrete-time model: {exc}") from None
+    if spec.family == "random":
+        k = spec.kwargs
+        return lmi_sof.models.random_problem(int(k["n"]), int(k["m"]), int(k["p"]),
+                                             seed=int(k["seed"]), name=spec.name)
+    if spec.family == "aircraft":
+        return _aircraft(spec)
+    raise ValueError(f"unknown case family {spec.family!r}")
+
+
+def _aircraft_factory():
+    """``lmi_sof.models.aircraft`` (the model lives in the sub-package ``lmi_sof.models.gra``)."""
+    import lmi_sof
+
+    return lmi_sof.models.aircraft
+
+
+def _aircraft(spec: CaseSpec):
+    """The aircraft GLA case, ``aircraft(**kwargs).sof_problem()``, or :class:`CaseUnavailable`."""
+    try:
+        model = _aircraft_factory()(**spec.kwargs)
+        return model.sof_problem(name=spec.name)
+    except Exception as exc:  # noqa: BLE001 - any build failure makes the case unavailable
+        raise CaseUnavailable(
+            f"aircraft model unavailable: {type(exc).__name__}: {exc}") from None
+
+
+def case_info(spec: CaseSpec) -> dict:
+    """Cheap size information ``{n, m, p}`` without building, where possible (else ``{}``)."""
+    if spec.family == "compleib":
+        from lmi_sof.models import compleib_info
+
+        info = compleib_info(spec.name)
+        return {"n": info["n"], "m": info["m"], "p": info["p"]}
+    if spec.family == "helicopter":
+        return {"n": 4, "m": 2, "p": 1}
+    if spec.family == "random":
+        return {k: int(spec.kwargs[k]) for k in ("n", "m", "p")}
+    return {}
+
+
+def case_hash(prob) -> str:
+    """SHA-256 (16 hex digits) of the problem data: matrices, mask, setting, feedthrough."""
+    h = hashlib.sha256()
+    for key in ("A", "B", "C", "B1", "C1", "D11", "D12", "D21", "Dyu", "mask"):
+        arr = np.ascontiguousarray(getattr(prob, key))
+        h.update(key.encode())
+        h.update(str(arr.shape).encode())
+        h.update(arr.astype(float).tobytes())
+    h.update(f"{prob.setting}|{prob.feedthrough}".encode())
+    return h.hexdigest()[:16]

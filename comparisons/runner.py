@@ -1,0 +1,359 @@
+"""Run tasks in child processes with a hard time limit, locally or on a Dask cluster.
+
+Two isolation modes, both with a hard kill at ``timeout + grace`` seconds (the row
+then says ``timeout``):
+
+``worker`` (default locally)
+    Each of the ``jobs`` slots keeps one child ``python -m comparisons.worker --serve``
+    and hands it one run at a time. A child that hits the limit or crashes is killed
+    and replaced, so the next run starts in a fresh interpreter. Saves the ~1-3 s of
+    interpreter start and imports per run.
+``run``
+    A fresh child ``python -m comparisons.worker TASK RESULT`` per run (also what Dask
+    workers use: nothing is left running on a cluster between runs).
+
+Children run with one BLAS/OpenMP thread (:data:`THREAD_ENV`). The local pool is a
+:class:`concurrent.futures.ThreadPoolExecutor` whose threads only wait on their
+child processes: the computing happens in ``jobs`` separate processes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import select
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Iterable, Iterator
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+
+__all__ = ["RunTask", "Outcome", "run_isolated", "WorkerProcess", "execute", "kill_all",
+           "THREAD_ENV", "ISOLATION"]
+
+#: Environment of every child: one BLAS/OpenMP thread (timings comparable across runs).
+THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+              "VECLIB_MAXIMUM_THREADS": "1", "NUMEXPR_NUM_THREADS": "1"}
+
+ISOLATION = ("worker", "run")
+
+_LIVE: set = set()
+_LIVE_LOCK = threading.Lock()
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run: case x method x start.
+
+    Attributes
+    ----------
+    key : str
+        Resume key (see :func:`comparisons.store.run_key`).
+    case, method : str
+        Case name and canonical method label.
+    start, seed : int
+        Start index and experiment seed.
+    timeout : float
+        Per-run budget in seconds (passed as the method's ``time_limit`` when accepted).
+    grace : float
+        Extra seconds before the hard kill (interpreter start, case build, start gain).
+    identity : dict
+        Row fields known before running (sizes, hashes, versions).
+    """
+
+    key: str
+    case: str
+    method: str
+    start: int
+    seed: int
+    timeout: float
+    grace: float = 15.0
+    identity: dict = field(default_factory=dict)
+
+    @property
+    def limit(self) -> float:
+        """Hard limit in seconds."""
+        return self.timeout + self.grace
+
+    def payload(self) -> dict:
+        """The JSON-able part sent to the child."""
+        return {k: v for k, v in asdict(self).items() if k != "identity"}
+
+
+@dataclass
+class Outcome:
+    """A finished run: the row and its per-iteration trace (``None`` if none)."""
+
+    row: dict
+    trace: object = None
+
+
+def _child_env(threads: int) -> dict:
+    env = dict(os.environ)
+    env.update({k: str(threads) for k in THREAD_ENV})
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [root, env.get("PYTHONPATH", "")]))
+    env.setdefault("MPLBACKEND", "Agg")
+    return env
+
+
+def _base_row(task: RunTask) -> dict:
+    return {**task.identity, "key": task.key, "case": task.case, "method": task.method,
+            "start": task.start, "seed": task.seed, "timeout": task.timeout,
+            "host": socket.gethostname()}
+
+
+def _timeout_row(row: dict, task: RunTask, wall: float) -> dict:
+    row.update(status="timeout", proc_wall=wall,
+               reason=f"killed at the hard limit of {task.limit:g} s "
+                      f"(timeout {task.timeout:g} s + grace {task.grace:g} s)")
+    return row
+
+
+def _read_result(row: dict, result_path: str) -> Outcome:
+    with open(result_path, "rb") as fh:
+        out = pickle.load(fh)
+    row.update(out["row"])
+    return Outcome(row, out.get("trace"))
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    """Kill the child and its process group (it runs in its own session)."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        try:
+            proc.kill()
+        except ProcessLookupError:
+            pass
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        pass
+
+
+def _spawn(args: list[str], threads: int, stdin, stdout, stderr) -> subprocess.Popen:
+    proc = subprocess.Popen([sys.executable, "-m", "comparisons.worker", *args], stdin=stdin,
+                            stdout=stdout, stderr=stderr, env=_child_env(threads),
+                            start_new_session=True)
+    with _LIVE_LOCK:
+        _LIVE.add(proc)
+    return proc
+
+
+def _forget(proc: subprocess.Popen) -> None:
+    with _LIVE_LOCK:
+        _LIVE.discard(proc)
+
+
+def run_isolated(task: RunTask, threads: int = 1) -> Outcome:
+    """Run ``task`` in a fresh child process, killed at ``task.limit`` seconds.
+
+    Never raises for a failing run: crashes, kills and bad output become rows with
+    ``status`` ``error`` or ``timeout``.
+    """
+    row = _base_row(task)
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="cmp-run-") as tmp:
+        task_path = os.path.join(tmp, "task.json")
+        result_path = os.path.join(tmp, "result.pkl")
+        with open(task_path, "w") as fh:
+            json.dump(task.payload(), fh)
+        proc = _spawn([task_path, result_path], threads, subprocess.DEVNULL, subprocess.PIPE,
+                      subprocess.PIPE)
+        try:
+            _, err = proc.communicate(timeout=task.limit)
+        except subprocess.TimeoutExpired:
+            _kill(proc)
+            return Outcome(_timeout_row(row, task, time.perf_counter() - t0))
+        except BaseException:  # interrupted: never leave an orphan child behind
+            _kill(proc)
+            raise
+        finally:
+            _forget(proc)
+        row["proc_wall"] = time.perf_counter() - t0
+        if proc.returncode != 0 or not os.path.exists(result_path):
+            tail = err.decode(errors="replace").strip().splitlines()[-3:]
+            row.update(status="error", reason=f"worker exited with code {proc.returncode}: "
+                       + " / ".join(tail))
+            return Outcome(row)
+        return _read_result(row, result_path)
+
+
+class WorkerProcess:
+    """A reusable child (``python -m comparisons.worker --serve``) with a hard limit per run.
+
+    Parameters
+    ----------
+    threads : int
+        BLAS threads of the child.
+    """
+
+    def __init__(self, threads: int = 1):
+        self.threads = threads
+        self.proc: subprocess.Popen | None = None
+        self.tmp = tempfile.mkdtemp(prefix="cmp-worker-")
+        self.log_path = os.path.join(self.tmp, "stderr.log")
+
+    def _ensure(self) -> subprocess.Popen:
+        if self.proc is None or self.proc.poll() is not None:
+            self.log = open(self.log_path, "ab")  # noqa: SIM115 - lives as long as the child
+            self.proc = _spawn(["--serve"], self.threads, subprocess.PIPE, subprocess.PIPE,
+                               self.log)
+        return self.proc
+
+    def _stderr_tail(self) -> str:
+        try:
+            with open(self.log_path, "rb") as fh:
+                lines = fh.read().decode(errors="replace").strip().splitlines()
+            return " / ".join(lines[-3:])
+        except OSError:
+            return ""
+
+    def _discard(self) -> None:
+        if self.proc is not None:
+            _kill(self.proc)
+            _forget(self.proc)
+            self.proc = None
+
+    def run(self, task: RunTask) -> Outcome:
+        """Run one task; kill and forget the child at the hard limit."""
+        row = _base_row(task)
+        result_path = os.path.join(self.tmp, f"{task.key}.pkl")
+        t0 = time.perf_counter()
+        proc = self._ensure()
+        try:
+            proc.stdin.write((json.dumps({"task": task.payload(), "result": result_path})
+                              + "\n").encode())
+            proc.stdin.flush()
+            line = b""
+            while True:
+                left = task.limit - (time.perf_counter() - t0)
+                if left <= 0:
+                    break
+                ready, _, _ = select.select([proc.stdout], [], [], min(left, 1.0))
+                if ready:
+                    line = proc.stdout.readline()
+                    break
+        except BrokenPipeError:
+            line = b""
+        except BaseException:
+            self._discard()
+            raise
+        wall = time.perf_counter() - t0
+        if not line and time.perf_counter() - t0 >= task.limit:
+            self._discard()
+            return Outcome(_timeout_row(row, task, wall))
+        row["proc_wall"] = wall
+        if line.strip() != b"done" or not os.path.exists(result_path):
+            code = proc.poll()
+            self._discard()
+            row.update(status="error", reason=f"worker died (exit code {code}): "
+                       + self._stderr_tail())
+            return Outcome(row)
+        try:
+            return _read_result(row, result_path)
+        finally:
+            os.unlink(result_path)
+
+    def close(self) -> None:
+        """Stop the child (closing stdin lets it exit; killed if it does not)."""
+        if self.proc is not None:
+            try:
+                self.proc.stdin.close()
+                self.proc.wait(timeout=5)
+            except (OSError, subprocess.TimeoutExpired):
+                pass
+            self._discard()
+        import shutil
+
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+def kill_all() -> None:
+    """Kill every child still running (used when a sweep is interrupted)."""
+    with _LIVE_LOCK:
+        procs = list(_LIVE)
+    for proc in procs:
+        if proc.poll() is None:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+
+
+def execute(tasks: Iterable[RunTask], *, jobs: int = 1, scheduler=None, threads: int = 1,
+            isolation: str = "worker") -> Iterator[Outcome]:
+    """Run ``tasks`` and yield outcomes as they finish (in completion order).
+
+    Parameters
+    ----------
+    tasks : iterable of RunTask
+    jobs : int
+        Concurrent child processes on this machine (ignored with ``scheduler``).
+    scheduler : str or dask.distributed.Client, optional
+        A Dask distributed scheduler address (``tcp://host:port``) or client; each run is
+        submitted there as :func:`run_isolated` (workers need this package installed).
+    threads : int
+        BLAS threads per child.
+    isolation : {"worker", "run"}
+        Reusable child per slot, or a fresh child per run (see module docstring).
+    """
+    tasks = list(tasks)
+    if isolation not in ISOLATION:
+        raise ValueError(f"isolation must be one of {ISOLATION}, got {isolation!r}")
+    if scheduler is not None:
+        yield from _execute_dask(tasks, scheduler, threads)
+        return
+    slots: list[WorkerProcess] = []
+    local = threading.local()
+
+    def work(task: RunTask) -> Outcome:
+        if isolation == "run":
+            return run_isolated(task, threads)
+        if not hasattr(local, "worker"):
+            local.worker = WorkerProcess(threads)
+            slots.append(local.worker)
+        return local.worker.run(task)
+
+    try:
+        if jobs <= 1:
+            for t in tasks:
+                yield work(t)
+            return
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(work, t) for t in tasks]
+            try:
+                for fut in as_completed(futures):
+                    yield fut.result()
+            finally:
+                for fut in futures:
+                    fut.cancel()
+                kill_all()
+    finally:
+        for w in slots:
+            w.close()
+
+
+def _execute_dask(tasks: list[RunTask], scheduler, threads: int) -> Iterator[Outcome]:
+    from dask.distributed import Client
+    from dask.distributed import as_completed as dask_completed
+
+    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    try:
+        futures = [client.submit(run_isolated, t, threads, pure=False, key=f"run-{t.key}")
+                   for t in tasks]
+        try:
+            for fut in dask_completed(futures):
+                yield fut.result()
+        finally:
+            client.cancel(futures)
+    finally:
+        if client is not scheduler:
+            client.close()

@@ -1,0 +1,431 @@
+"""The assembled GRA-like aircraft model and its public entry point :func:`aircraft`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from lmi_sof.plant import Plant
+
+from .actuators import Actuator
+from .assemble import AeroelasticSystem, GeneralizedStructure, assemble
+from .coupling import GAFSet, GustZones
+from .errors import GustParameterError, MissingDataError
+from .gust import one_minus_cosine, pade_delay, von_karman_filter
+from .response import frequency_domain_gust_response, simulate
+from .rfa import default_lags, fit_minimum_state, fit_quasi_steady, fit_roger
+
+__all__ = ["AircraftModel", "aircraft", "load_data", "SPEED_OF_SOUND"]
+
+DATA_FILE = Path(__file__).with_name("data") / "gra_dlm.npz"
+#: Speed of sound at the seed's flight point: M 0.71 and V = sqrt(2 q / rho) = 219.9 m/s.
+SPEED_OF_SOUND = 309.7
+MEASUREMENTS = ("az_wing_tip", "az_mid_wing", "az_nose", "az_cg", "az_tail", "pitch_rate")
+PERFORMANCE = ("WRBM", "WRTM", "az_cg", "delta_aileron", "delta_elevator",
+               "delta_aileron_rate", "delta_elevator_rate")
+
+
+@dataclass
+class ShippedData:
+    """The contents of the shipped npz (generalized quantities only)."""
+
+    gafs: GAFSet
+    freqs_hz: np.ndarray
+    mode_labels: list
+    raw: dict
+
+
+@lru_cache(maxsize=4)
+def load_data(path: str | None = None) -> ShippedData:
+    """Load (and cache) the shipped DLM/structure data.
+
+    Raises
+    ------
+    MissingDataError
+        The file does not exist.
+    """
+    p = Path(path) if path else DATA_FILE
+    if not p.exists():
+        raise MissingDataError(f"{p} not found; run python -m lmi_sof.models.gra.build_data")
+    with np.load(p, allow_pickle=False) as z:
+        raw = {key: z[key] for key in z.files}
+    zones = GustZones(names=tuple(str(s) for s in raw["zone_names"]),
+                      x_ref=tuple(float(x) for x in raw["zone_x_ref"]),
+                      x0=float(raw["zone_x0"]))
+    g = GAFSet(mach=raw["mach"], k=raw["k"], Qhh=raw["Qhh"], Qhg=raw["Qhg"], QLh=raw["QLh"],
+               QLg=raw["QLg"], b_ref=float(raw["b_ref"]), zones=zones)
+    return ShippedData(gafs=g, freqs_hz=raw["freqs_hz"],
+                       mode_labels=[str(s) for s in raw["mode_labels"]], raw=raw)
+
+
+def generalized_structure(data: ShippedData, *, n_modes: int | None, zeta: float,
+                          actuators: tuple[Actuator, Actuator]) -> tuple[GeneralizedStructure,
+                                                                          np.ndarray]:
+    """Structural matrices for the first ``n_modes`` elastic modes (all if None)."""
+    f = data.freqs_hz
+    ne = len(f) if n_modes is None else int(n_modes)
+    if not 1 <= ne <= len(f):
+        raise GustParameterError(f"n_modes must be in 1..{len(f)}, got {n_modes}")
+    nm = 2 + ne
+    keep = np.r_[0:nm, len(f) + 2, len(f) + 3]     # modal coords, then aileron, elevator
+    w = 2 * np.pi * f[:ne]
+    J = [a.inertia for a in actuators]
+    M = np.diag(np.r_[np.ones(nm), J])
+    K = np.diag(np.r_[0.0, 0.0, w ** 2, [a.k_hinge for a in actuators]])
+    C = np.diag(np.r_[0.0, 0.0, 2 * zeta * w,
+                      [2 * a.zeta_hinge * np.sqrt(a.k_hinge * a.inertia) for a in actuators]])
+    names = ("heave", "pitch", *[f"e{i + 1}" for i in range(ne)], "aileron", "elevator")
+    r = data.raw
+    gs = GeneralizedStructure(M=M, C=C, K=K, coord_names=names, acc=r["acc"][:, :nm],
+                              pitch=r["pitch"][:, :nm], inertial=r["inertial"][:, :nm],
+                              mode_displacement=r["mode_displacement"][:, :nm],
+                              sensor_names=tuple(str(s) for s in r["sensor_names"]),
+                              actuators=actuators)
+    return gs, keep
+
+
+@dataclass
+class AircraftModel:
+    """The aeroservoelastic model at one flight point.
+
+    Attributes
+    ----------
+    plant : Plant
+        H2 design plant: ``u = [aileron_cmd, elevator_cmd]`` (rad), ``d = [turbulence]`` unit
+        white noise through the von Kármán filter (sigma ``turbulence_sigma`` m/s, L = 762 m)
+        with a Padé delay to the HT zone, ``y`` = accelerations (m/s^2) and pitch rate (rad/s),
+        ``z`` = WRBM, WRTM (N m), cg acceleration and control deflections/rates. ``Dyu = 0``
+        (the servos make y strictly proper in u); ``Dyd = Dzd = 0``.
+    system : AeroelasticSystem
+        The raw model with the per-zone gust velocities as inputs (used for 1-cos gusts).
+    modal_frequencies_hz : symmetric elastic modes in the model, ascending (Hz)
+    mach, q_dyn, velocity, rho : flight condition
+    """
+
+    plant: Plant
+    system: AeroelasticSystem
+    modal_frequencies_hz: np.ndarray
+    mach: float
+    q_dyn: float
+    velocity: float
+    rho: float
+    structure: GeneralizedStructure
+    fits: dict
+    zone_delays: np.ndarray
+    gafs: GAFSet
+    keep: np.ndarray = field(repr=False, default=None)
+    mode_labels: list = field(default_factory=list)
+
+    @property
+    def n_states(self) -> int:
+        """States of the design plant (aeroelastic + actuators + turbulence filter + delay)."""
+        return self.plant.n
+
+    def raw_plant(self) -> Plant:
+        """The plant with the raw per-zone gust velocities (m/s) as disturbances (no filter)."""
+        s = self.system
+        yi = [s.output_names.index(n) for n in MEASUREMENTS]
+        zi = [s.output_names.index(n) for n in PERFORMANCE]
+        return Plant(A=s.A, Bu=s.Bu, Bd=s.Bg, Cy=s.C[yi], Dyd=s.Dg[yi], Cz=s.C[zi],
+                     Dzd=s.Dg[zi], state_names=s.state_names, control_names=s.control_names,
+                     disturbance_names=s.gust_input_names, measurement_names=MEASUREMENTS,
+                     performance_names=PERFORMANCE, meta={"model": "GRA-like", "gust": "raw"})
+
+    def _gust_inputs(self, s: AeroelasticSystem, t, gust_length, amplitude):
+        cols = []
+        for name in s.gust_input_names:
+            zone, kind = name.rsplit("_", 1)
+            z = list(self.gafs.zones.names).index(zone)
+            w = one_minus_cosine(t, gust_length=gust_length, velocity=self.velocity,
+                                 amplitude=amplitude, delay=self.zone_delays[z])
+            cols.append(w[{"w": 0, "wdot": 1, "wddot": 2}[kind]])
+        return np.column_stack(cols)
+
+    def gust_response(self, gust_length: float, amplitude: float = 1.0,
+                      t_end: float | None = None, G: np.ndarray | None = None, *,
+                      dt: float = 0.002, system: AeroelasticSystem | None = None
+                      ) -> pd.DataFrame:
+        """Response to a 1-cos gust (seed eq. 2.37) of length ``gust_length`` (m).
+
+        Parameters
+        ----------
+        gust_length : float
+            Gust length L_g (m), > 0.
+        amplitude : float
+            Peak gust velocity (m/s).
+        t_end : float, optional
+            End time (s); default ``1 + 7 L_g / V``.
+        G : (2, 6) array, optional
+            Static output feedback ``u = -G y`` on :data:`MEASUREMENTS`; open loop if None.
+        dt : float
+            Output sampling (s).
+        system : AeroelasticSystem, optional
+            Another realisation (e.g. the quasi-steady one) with the same outputs.
+
+        Returns
+        -------
+        DataFrame with ``t``, ``WRBM``, ``WRTM`` (N m), the sensors, the mode-displacement loads
+        and the control deflections.
+
+        Raises
+        ------
+        GustParameterError
+            Non-positive gust length, non-positive ``t_end`` or ``dt``.
+        """
+        if not np.isfinite(gust_length) or gust_length <= 0:
+            raise GustParameterError(f"gust_length must be positive, got {gust_length}")
+        if t_end is None:
+            t_end = 1.0 + 7.0 * gust_length / self.velocity
+        if t_end <= 0 or dt <= 0:
+            raise GustParameterError("t_end and dt must be positive")
+        s = system or self.system
+        t = np.arange(0.0, t_end + 0.5 * dt, dt)
+        g = self._gust_inputs(s, t, gust_length, amplitude)
+        A, B, C, D = s.A, s.Bg, s.C, s.Dg
+        if G is not None:
+            G = np.asarray(G, float)
+            yi = [s.output_names.index(n) for n in MEASUREMENTS]
+            if G.shape != (2, len(yi)):
+                from lmi_sof.errors import ShapeError
+                raise ShapeError("G", (2, len(yi)), G.shape, "u = -G y on " + ", ".join(
+                    MEASUREMENTS))
+            A = A - s.Bu @ G @ C[yi]
+            B = B - s.Bu @ G @ D[yi]
+        y = simulate(A, B, C, D, t, g)
+        df = pd.DataFrame(y, columns=s.output_names)
+        df.insert(0, "t", t)
+        df["gust_w"] = one_minus_cosine(t, gust_length=gust_length, velocity=self.velocity,
+                                        amplitude=amplitude)[0]
+        return df
+
+    def gust_response_frequency_domain(self, gust_length: float, amplitude: float = 1.0,
+                                       t_end: float | None = None, *, dt: float = 0.002,
+                                       t_pad: float = 30.0) -> pd.DataFrame:
+        """Open-loop 1-cos response with the exact (interpolated) GAFs, by FFT (seed §2.7.3)."""
+        if not np.isfinite(gust_length) or gust_length <= 0:
+            raise GustParameterError(f"gust_length must be positive, got {gust_length}")
+        if t_end is None:
+            t_end = 1.0 + 7.0 * gust_length / self.velocity
+        N = int(np.ceil((t_end + t_pad) / dt))
+        N += N % 2
+        t = np.arange(N) * dt
+        w = one_minus_cosine(t, gust_length=gust_length, velocity=self.velocity,
+                             amplitude=amplitude)[0]
+        im = self.gafs.at_mach(self.mach)
+        st = self.structure
+        keep = self.keep
+        g = self.gafs
+        res = frequency_domain_gust_response(
+            st, k=g.k, Qhh=g.Qhh[im][:, keep][:, :, keep], Qhg=g.Qhg[im][:, keep],
+            QLh=g.QLh[im][:, :2][:, :, keep], QLg=g.QLg[im][:, :2], zone_delays=self.zone_delays,
+            gust=w, dt=dt, velocity=self.velocity, q_dyn=self.q_dyn, b_ref=g.b_ref)
+        n_out = int(round(t_end / dt)) + 1
+        df = pd.DataFrame({key: v[:n_out] for key, v in res.signals.items()})
+        df.insert(0, "t", t[:n_out])
+        return df
+
+    def sof_problem(self, *, load_weights: dict | None = None, rho: float = 1.0,
+                    deflection_ref_deg: float = 1.0, rate_ref_deg_s: float = 10.0,
+                    mask=None, name: str = "GRA-GLA"):
+        """The gust-load-alleviation H2 problem on :attr:`plant` (unit white turbulence).
+
+        ``J = E[Σ w_i (z_i / rms_i)² + ρ (|δ|² / δ_ref² + |δ'|² / δ'_ref² + |u|² / δ_ref²)]``
+        with ``rms_i`` the open-loop RMS of each load / acceleration output in the
+        same turbulence (so the load part of ``J(G = 0)`` is ``Σ w_i``).
+
+        Parameters
+        ----------
+        load_weights : dict, optional
+            ``w_i`` by output name; default ``{"WRBM": 1, "WRTM": 1, "az_cg": 0.1}``.
+        rho : float
+            Control-effort weight.
+        deflection_ref_deg, rate_ref_deg_s : float
+            Deflection and rate per 1 m/s RMS turbulence counted as "one unit" of cost.
+        mask : (2, 6) bool array_like, optional
+            Gain structure (``True`` = free).
+        name : str
+
+        Returns
+        -------
+        SOFProblem
+            ``meta["rms_open_loop"]`` holds ``rms_i`` (N·m, m/s²).
+        """
+        from scipy.linalg import solve_continuous_lyapunov
+
+        from lmi_sof.problem import SOFProblem
+
+        pl = self.plant
+        weights = {"WRBM": 1.0, "WRTM": 1.0, "az_cg": 0.1} if load_weights is None else load_weights
+        S = solve_continuous_lyapunov(pl.A, -pl.Bd @ pl.Bd.T)
+        rms = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", pl.Cz, S, pl.Cz), 0.0))
+        d_ref, r_ref = np.deg2rad(deflection_ref_deg), np.deg2rad(rate_ref_deg_s)
+        wz = np.zeros(pl.r)
+        for i, nm in enumerate(pl.performance_names):
+            if nm in weights:
+                wz[i] = weights[nm] / rms[i] ** 2
+            elif nm.startswith("delta_") and nm.endswith("_rate"):
+                wz[i] = rho / r_ref**2
+            elif nm.startswith("delta_"):
+                wz[i] = rho / d_ref**2
+        prob = SOFProblem.from_plant(pl, setting="stochastic", Wzz=np.diag(wz),
+                                     Wuu=rho / d_ref**2 * np.eye(pl.m), mask=mask, name=name)
+        prob.meta["rms_open_loop"] = dict(zip(pl.performance_names, rms.tolist(), strict=True))
+        return prob
+
+
+def _fits(gafs: GAFSet, im: int, keep: np.ndarray, *, aero: str, n_lags: int,
+          gust_poly: int, k_qs: float) -> dict:
+    k = gafs.k
+    nh = len(keep)
+    Qh = np.concatenate([gafs.Qhh[im][:, keep][:, :, keep], gafs.QLh[im][:, :, keep]], axis=1)
+    Qg = np.concatenate([gafs.Qhg[im][:, keep], gafs.QLg[im]], axis=1)
+    betas = default_lags(n_lags)
+    if aero == "roger":
+        fh = fit_roger(Qh, k, betas, n_poly=3)
+    elif aero == "minimum_state":
+        fh = fit_minimum_state(Qh, k, default_lags(n_lags, k_min=0.05))
+    elif aero == "quasi_steady":
+        fh = fit_quasi_steady(Qh, k, k_max=k_qs)
+    else:
+        raise GustParameterError(f"aero must be roger, minimum_state or quasi_steady: {aero!r}")
+    if aero == "quasi_steady":
+        # (w, w') only: the von Kármán filter gives w' but not w''
+        fg = [fit_quasi_steady(Qg[:, :, z:z + 1], k, k_max=k_qs, n_poly=2)
+              for z in range(Qg.shape[2])]
+    else:
+        gb = default_lags(max(n_lags, 4))
+        fg = [fit_roger(Qg[:, :, z:z + 1], k, gb, n_poly=gust_poly, match_slope=gust_poly >= 2)
+              for z in range(Qg.shape[2])]
+    return {"h": fh, "g": fg, "nh": nh}
+
+
+def aircraft(mach: float = 0.71, q: float = 1.282e4, *, aero: str = "roger",
+             n_lags: int | None = None,
+             n_modes: int | None = None, structural_damping: float = 0.015,
+             turbulence_sigma: float = 1.0, pade_order: int = 4, gust_poly: int = 1,
+             k_qs: float = 0.6, speed_of_sound: float = SPEED_OF_SOUND,
+             data_file: str | None = None) -> AircraftModel:
+    """Build the GRA-like aeroservoelastic model at Mach ``mach`` and dynamic pressure ``q``.
+
+    Parameters
+    ----------
+    mach : float
+        One of the computed Mach numbers (0.5, 0.6, 0.71, 0.8).
+    q : float
+        Dynamic pressure (Pa).
+    aero : {"roger", "minimum_state", "quasi_steady"}
+        Rational approximation of the motion-induced GAFs.
+    n_lags : int, optional
+        Roger lags (states per column; default 4) or minimum-state lag states (default 8).
+    n_modes : int, optional
+        Elastic modes kept (default: all up to 40 Hz).
+    structural_damping : float
+        Modal damping ratio of the elastic modes (assumption).
+    turbulence_sigma : float
+        RMS gust velocity (m/s) of the von Kármán filter in :attr:`AircraftModel.plant`.
+    pade_order : int
+        Order of the Padé delay wing -> HT in the design plant.
+    gust_poly : {1, 2}
+        Polynomial terms of the gust fits (1: ``G0`` + lags, gust velocity input only).
+    k_qs : float
+        Highest reduced frequency fitted by the quasi-steady approximation.
+    speed_of_sound : float
+        Used for V = M a (default: the seed's flight point, 309.7 m/s).
+    data_file : str, optional
+        Alternative npz.
+
+    Returns
+    -------
+    AircraftModel
+
+    Raises
+    ------
+    MachOutOfRangeError
+        ``mach`` not in the computed set.
+    GustParameterError
+        Non-positive ``q`` or another bad option.
+    """
+    if not np.isfinite(q) or q <= 0:
+        raise GustParameterError(f"dynamic pressure q must be positive, got {q}")
+    if n_lags is None:
+        n_lags = 8 if aero == "minimum_state" else 4
+    data = load_data(data_file)
+    gafs = data.gafs
+    im = gafs.at_mach(mach)
+    V = mach * speed_of_sound
+    rho = 2 * q / V ** 2
+    acts = (Actuator(), Actuator())
+    st, keep = generalized_structure(data, n_modes=n_modes, zeta=structural_damping,
+                                     actuators=acts)
+    fits = _fits(gafs, im, keep, aero=aero, n_lags=n_lags, gust_poly=gust_poly, k_qs=k_qs)
+    sys_ = assemble(st, fits["h"], fits["g"], velocity=V, q_dyn=q, b_ref=gafs.b_ref,
+                    zone_names=gafs.zones.names)
+    delays = (np.array(gafs.zones.x_ref) - gafs.zones.x0) / V
+    plant = _design_plant(sys_, delays, sigma=turbulence_sigma, velocity=V,
+                          pade_order=pade_order, zone_names=gafs.zones.names)
+    ne = st.nh - 4
+    m = AircraftModel(plant=plant, system=sys_, modal_frequencies_hz=data.freqs_hz[:ne].copy(),
+                      mach=float(gafs.mach[im]), q_dyn=float(q), velocity=float(V),
+                      rho=float(rho), structure=st, fits=fits, zone_delays=delays, gafs=gafs,
+                      keep=keep, mode_labels=data.mode_labels[:ne])
+    return m
+
+
+def _design_plant(s: AeroelasticSystem, delays, *, sigma, velocity, pade_order,
+                  zone_names) -> Plant:
+    """Cascade: white noise -> von Kármán -> (w, w') wing zone -> Padé -> (w, w') HT zone."""
+    vk = von_karman_filter(sigma=sigma, velocity=velocity)
+    # map each gust input of s to a linear function of [filter states, pade states, noise]
+    nf = vk.n
+    pades = []
+    for z, tau in enumerate(delays):
+        if tau > 1e-9:
+            pades.append((z, pade_delay(tau, pade_order)))
+    npd = sum(p.n for _, p in pades)
+    n_ext = nf + npd
+    # gust signal (w, w') of each zone as C_ext x_ext + D_ext n
+    Cw = {}
+    for z in range(len(delays)):
+        Cw[z] = (np.hstack([vk.C, np.zeros((2, npd))]), vk.D.copy())
+    A_ext = np.zeros((n_ext, n_ext))
+    B_ext = np.zeros((n_ext, 1))
+    A_ext[:nf, :nf] = vk.A
+    B_ext[:nf] = vk.B
+    off = nf
+    for z, pd_ in pades:
+        sl = slice(off, off + pd_.n)
+        Cin, Din = np.hstack([vk.C, np.zeros((2, npd))]), vk.D   # pade input (w, w') wing zone
+        A_ext[sl, :] += pd_.B @ Cin
+        A_ext[sl, sl] += pd_.A
+        B_ext[sl] += pd_.B @ Din
+        Cz = pd_.D @ Cin
+        Cz[:, sl] += pd_.C
+        Cw[z] = (Cz, pd_.D @ Din)
+        off += pd_.n
+    # the aeroelastic gust inputs
+    Cg = np.zeros((s.Bg.shape[1], n_ext))
+    Dg = np.zeros((s.Bg.shape[1], 1))
+    for j, name in enumerate(s.gust_input_names):
+        zone, kind = name.rsplit("_", 1)
+        z = list(zone_names).index(zone)
+        r = {"w": 0, "wdot": 1}[kind]
+        Cg[j], Dg[j] = Cw[z][0][r], Cw[z][1][r]
+    n = s.n
+    A = np.block([[s.A, s.Bg @ Cg], [np.zeros((n_ext, n)), A_ext]])
+    Bd = np.vstack([s.Bg @ Dg, B_ext])
+    Bu = np.vstack([s.Bu, np.zeros((n_ext, 2))])
+    C = np.hstack([s.C, s.Dg @ Cg])
+    D = s.Dg @ Dg
+    yi = [s.output_names.index(nm) for nm in MEASUREMENTS]
+    zi = [s.output_names.index(nm) for nm in PERFORMANCE]
+    names = s.state_names + [f"vk{i}" for i in range(nf)] + [f"pade{i}" for i in range(npd)]
+    return Plant(A=A, Bu=Bu, Bd=Bd, Cy=C[yi], Dyd=D[yi], Cz=C[zi], Dzd=D[zi],
+                 state_names=names, control_names=s.control_names,
+                 disturbance_names=("turbulence",), measurement_names=MEASUREMENTS,
+                 performance_names=PERFORMANCE,
+                 meta={"model": "GRA-like", "gust": "von Karman L=762 m", "sigma": sigma,
+                       "velocity": velocity})

@@ -1,0 +1,16 @@
+"""Test-only method ``sleepy[seconds=S]``: sleep, then return Newton's result.
+
+Imported by the harness' child processes through ``COMPARISONS_PRELOAD``.
+"""
+
+import time
+
+import lmi_sof
+from lmi_sof.solvers import register
+
+
+@register("sleepy")
+def sleepy(problem, G0=None, *, seconds: float = 0.0, **options):
+    """Sleep ``seconds`` (ignoring any time limit), then run Newton."""
+    time.sleep(float(seconds))
+    return lmi_sof.solve(problem, "newton", G0=G0)

@@ -1,0 +1,108 @@
+"""The assembled model: API, speed, stability, RFA constraints, SS vs frequency domain."""
+
+import time
+
+import numpy as np
+import pytest
+
+from lmi_sof.models.gra import (
+    GustParameterError,
+    MachOutOfRangeError,
+    aircraft,
+)
+from lmi_sof.models.gra.gust import one_minus_cosine, von_karman_filter, von_karman_psd
+from lmi_sof.models.gra.model import MEASUREMENTS, load_data
+from lmi_sof.models.gra.rfa import default_lags, fit_roger
+from lmi_sof.plant import Plant
+
+
+@pytest.fixture(scope="module")
+def model():
+    return aircraft(mach=0.71, q=1.282e4)
+
+
+def test_build_is_fast_and_sized():
+    load_data()
+    t = time.perf_counter()
+    m = aircraft(mach=0.71, q=1.282e4)
+    assert time.perf_counter() - t < 5.0
+    assert isinstance(m.plant, Plant)
+    assert 40 <= m.n_states <= 140
+    assert m.plant.m == 2 and m.plant.md == 1
+    assert m.plant.measurement_names == MEASUREMENTS
+    assert np.all(np.diff(m.modal_frequencies_hz) > 0)
+    # measurements strictly proper in u; no direct turbulence feedthrough either
+    assert np.abs(m.plant.Dyu).max() == 0 and np.abs(m.plant.Dyd).max() == 0
+
+
+@pytest.mark.parametrize("aero", ["roger", "minimum_state"])
+def test_open_loop_stable(aero):
+    m = aircraft(mach=0.71, q=1.282e4, aero=aero, n_lags=4 if aero == "roger" else 8)
+    assert np.linalg.eigvals(m.plant.A).real.max() < 0
+
+
+def test_roger_constraints_exact():
+    g = load_data().gafs
+    im = g.at_mach(0.71)
+    Q = g.Qhh[im]
+    fit = fit_roger(Q, g.k, default_lags(4))
+    assert np.allclose(fit.poly[0], Q[0].real)
+    slope = fit.poly[1] + sum(D / b for D, b in zip(fit.D, fit.betas, strict=True))
+    assert np.allclose(slope, Q[1].imag / g.k[1], atol=1e-9 * np.abs(Q).max())
+    assert fit.rel_error.max() < 0.06
+
+
+@pytest.mark.parametrize("Lg", [18.0, 70.0, 220.0])
+def test_state_space_matches_frequency_domain(model, Lg):
+    ss = model.gust_response(Lg)
+    fd = model.gust_response_frequency_domain(Lg)
+    for key in ("WRBM", "WRTM"):
+        p_ss, p_fd = ss[key].abs().max(), fd[key].abs().max()
+        assert abs(p_ss / p_fd - 1) < 0.05, (key, p_ss, p_fd)
+    assert 2e4 < ss["WRBM"].abs().max() < 4e5          # order of the seed's Figs. 2.17-2.19
+
+
+def test_gust_response_columns_and_feedback(model):
+    df = model.gust_response(70.0, t_end=1.0)
+    for c in ("t", "WRBM", "WRTM", "az_wing_tip", "az_cg", "pitch_rate"):
+        assert c in df.columns
+    G0 = np.zeros((2, len(MEASUREMENTS)))
+    dg = model.gust_response(70.0, t_end=1.0, G=G0)
+    assert np.allclose(df["WRBM"], dg["WRBM"])
+    # linear in the amplitude
+    d2 = model.gust_response(70.0, amplitude=2.0, t_end=1.0)
+    assert np.allclose(d2["WRBM"], 2 * df["WRBM"], rtol=1e-8, atol=1e-6)
+
+
+def test_bad_inputs_raise(model):
+    with pytest.raises(MachOutOfRangeError):
+        aircraft(mach=0.9)
+    with pytest.raises(GustParameterError):
+        model.gust_response(-5.0)
+    with pytest.raises(GustParameterError):
+        aircraft(q=-1.0)
+    with pytest.raises(ValueError):          # ShapeError for a wrong gain
+        model.gust_response(18.0, G=np.zeros((3, 3)))
+
+
+def test_one_minus_cosine_shape():
+    V, Lg = 200.0, 50.0
+    t = np.linspace(0, 1, 2001)
+    w, dw, _ = one_minus_cosine(t, gust_length=Lg, velocity=V)
+    assert np.isclose(w.max(), 1.0, atol=1e-4)
+    assert np.isclose(t[np.argmax(w)], Lg / (2 * V), atol=1e-3)
+    assert w[t > Lg / V + 1e-9].max() == 0
+    assert np.allclose(np.gradient(w, t)[5:-5], dw[5:-5], atol=2e-2 * np.abs(dw).max())
+
+
+def test_von_karman_filter_variance_and_psd():
+    V, sigma = 219.9, 2.0
+    f = von_karman_filter(sigma=sigma, velocity=V)
+    om = np.logspace(-5, 4, 40000)
+    H = np.array([(f.C[0] @ np.linalg.solve(1j * w * np.eye(f.n) - f.A, f.B))[0] for w in om[::40]])
+    om_s = om[::40]
+    var = np.trapezoid(np.abs(H) ** 2, om_s) / np.pi
+    assert abs(var / sigma ** 2 - 1) < 0.03
+    ratio = np.abs(H) ** 2 / von_karman_psd(om_s, sigma=sigma, velocity=V)
+    band = (om_s > 2 * np.pi * 0.01) & (om_s < 2 * np.pi * 50)
+    assert np.all(np.abs(ratio[band] - 1) < 0.06)
