@@ -12,18 +12,26 @@ Run: ``python benchmarks/newton_speed.py`` (writes ``results/newton_speed.md``/`
 
 from __future__ import annotations
 
-import argparse
-import statistics
-import time
-from pathlib import Path
+import os
 
-import numpy as np
-import pandas as pd
-from scipy.linalg import schur, solve_continuous_lyapunov
-from scipy.optimize import minimize
+# one BLAS thread: on a shared 2-core machine multi-threaded BLAS timings of 100x100
+# kernels swing by 10x with the load; the ratios are what this benchmark reports
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-import lmi_sof
-from lmi_sof.cost import CostModel
+import argparse  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from scipy.linalg import schur, solve_continuous_lyapunov  # noqa: E402
+from scipy.optimize import minimize  # noqa: E402
+
+import lmi_sof  # noqa: E402
+from lmi_sof.cost import CostModel  # noqa: E402
+from lmi_sof.lyapunov import SchurLyapunov  # noqa: E402
 
 
 def _median_time(fn, repeat: int) -> float:
@@ -65,17 +73,26 @@ def run(n: int, m: int, p: int, seed: int, repeat: int) -> dict:
     model = CostModel(prob)
 
     def one_iteration():
+        # what an iteration with an accepted full step costs: the new point (one Schur,
+        # the P and S solves), its gradient and full Hessian (k triangular solves) and
+        # the Newton direction; the accepted trial is the next iteration's point
         model._cache = None
         pt = model.point(res.G)
         g = model.grad(pt)
         H = model.hess(pt)
         lam, V = np.linalg.eigh(H)
-        d = -V @ ((V.T @ g) / np.abs(lam))
-        model.point_theta(res.x + d)  # one line-search trial
+        return -V @ ((V.T @ g) / np.abs(lam))
 
-    t_iter = _median_time(one_iteration, repeat)
     Acl = prob.closed_loop_matrix(res.G)
-    t_schur = _median_time(lambda: schur(Acl, output="real"), repeat)
+    lyap = SchurLyapunov(Acl)
+    rhs = np.eye(n)
+    # interleave the timings so that load from elsewhere hits both alike
+    t_iter, t_schur, t_trsyl = [], [], []
+    for _ in range(repeat):
+        t_iter.append(_median_time(one_iteration, 1))
+        t_schur.append(_median_time(lambda: schur(Acl, output="real"), 1))
+        t_trsyl.append(_median_time(lambda: lyap.solve_observability_schur(rhs), 1))
+    t_iter, t_schur, t_trsyl = (statistics.median(t) for t in (t_iter, t_schur, t_trsyl))
 
     fun = scipy_lyapunov_cost(prob)
     tol = 1e-8
@@ -99,7 +116,7 @@ def run(n: int, m: int, p: int, seed: int, repeat: int) -> dict:
             "newton_iterations": res2.nit, "newton_J": res2.J, "newton_status": str(res2.status),
             "t_newton_s": t_newton, "t_iteration_s": t_iter,
             "t_iteration_in_run_median_s": float(np.median(per_iter)) if per_iter.size else np.nan,
-            "t_schur_s": t_schur, "iteration_over_schur": t_iter / t_schur,
+            "t_schur_s": t_schur, "t_trsyl_s": t_trsyl, "iteration_over_schur": t_iter / t_schur,
             "bfgs_iterations": state["nit"], "bfgs_J": state["J"], "bfgs_converged": state["ok"],
             "t_bfgs_scipy_lyap_s": t_bfgs, "bfgs_over_newton": t_bfgs / t_newton,
             "rel_J_difference": abs(state["J"] - res2.J) / res2.J}
@@ -118,7 +135,7 @@ def main(argv=None) -> None:
     df = pd.DataFrame(rows)
     args.out.mkdir(parents=True, exist_ok=True)
     df.to_csv(args.out / "newton_speed.csv", index=False)
-    cols = ["n", "mp", "seed", "newton_iterations", "t_iteration_s", "t_schur_s",
+    cols = ["n", "mp", "seed", "newton_iterations", "t_iteration_s", "t_schur_s", "t_trsyl_s",
             "iteration_over_schur", "t_newton_s", "bfgs_iterations", "t_bfgs_scipy_lyap_s",
             "bfgs_over_newton", "bfgs_converged", "rel_J_difference"]
     text = ["# Newton-LQ speed (benchmarks/newton_speed.py)", "",

@@ -27,7 +27,8 @@ HARNESS_OPTIONS = frozenset({"max_n", "max_nvar"})
 
 #: Named method sets usable on the command line.
 METHOD_GROUPS: dict[str, tuple[str, ...]] = {
-    "all": ("newton", "ilmi[max_n=20]", "ilmi-vk[max_n=20]", "anderson-moore",
+    "all": ("newton", "ilmi[max_n=20]", "ilmi[accelerate=False,max_n=8,time_limit=10]",
+            "ilmi-vk[max_n=20]", "anderson-moore",
             "levine-athans", "bfgs", "trust-exact"),
     "sweep": ("newton", "ilmi[max_n=20]", "bfgs", "anderson-moore"),
 }

@@ -1,0 +1,265 @@
+"""Tests of method "ilmi" (LQR -> S-variable SDP -> convex-concave Riccati steps)."""
+
+from __future__ import annotations
+
+import warnings
+
+import cvxpy as cp
+import numpy as np
+import pytest
+
+import lmi_sof
+from lmi_sof.bounds import lqr_solution
+from lmi_sof.result import Status
+from lmi_sof.solvers.certify import certify
+from lmi_sof.solvers.ilmi import RiccatiStep, SVStep
+from lmi_sof.solvers.lmi_blocks import CLARABEL_SETTINGS, scale_problem
+
+J_HE1_LQ = 13.31145053
+
+pytestmark = pytest.mark.filterwarnings("ignore:Solution may be inaccurate")
+
+
+def _unstable_uncontrolled():
+    """(A, B) stabilisable, but y = x1 cannot see the unstable x2: no SOF exists."""
+    A = np.diag([1.0, 1.0])
+    return lmi_sof.SOFProblem.lq(A, np.eye(2), np.array([[1.0, 0.0]]), np.eye(2), np.eye(2),
+                                 np.eye(2), name="no-SOF")
+
+
+@pytest.fixture(scope="module")
+def he1_lq():
+    prob = lmi_sof.models.helicopter("lq")
+    return prob, lmi_sof.solve(prob, "ilmi")
+
+
+def _check_history(res):
+    h = res.history
+    b = h["bound"].to_numpy(dtype=float)
+    b = b[np.isfinite(b)]
+    assert np.all(np.diff(b) <= 0.0), "bound history increased"
+    # every certified bound is above the true cost of its gain
+    for J, bound in (("step_J", "step_bound"), ("sdp_J", "sdp_bound")):
+        fin = h[np.isfinite(h[bound].astype(float)) & np.isfinite(h[J].astype(float))]
+        assert np.all(fin[J] <= fin[bound] * (1 + 1e-9))
+    for col in ("bound", "J", "sdp_time", "solver_status", "solver_iterations", "time", "phase"):
+        assert col in h.columns
+
+
+def test_he1_lq_optimum_certified(he1_lq):
+    prob, res = he1_lq
+    assert res.status == Status.CONVERGED, res.message
+    assert abs(res.J - J_HE1_LQ) / J_HE1_LQ < 1e-4
+    assert res.bound >= res.J and (res.bound - res.J) / res.J < 1e-5
+    assert res.info["certificate_violations"] == 0
+    assert abs(lmi_sof.cost(prob, res.G) - res.J) <= 1e-12 * res.J
+    assert res.nsdp == len(res.history[res.history.solver_status != "none"])
+    assert res.info["solver"] == "CLARABEL"
+    assert res.info["solver_settings"]["tol_gap_rel"] == CLARABEL_SETTINGS["tol_gap_rel"]
+
+
+def test_he1_lq_bound_never_increases(he1_lq):
+    _check_history(he1_lq[1])
+
+
+def test_plain_ccp_is_monotone():
+    prob = lmi_sof.models.helicopter("lq")
+    res = lmi_sof.solve(prob, "ilmi", accelerate=False, max_sdp=12)
+    assert res.status == Status.MAX_ITERATIONS
+    _check_history(res)
+    ccp = res.history[res.history.phase == "ccp"]
+    sb = ccp["sdp_bound"].to_numpy(dtype=float)
+    # theory: (P_k, G_k) is feasible for step k+1, so the SDP bound itself is monotone
+    assert np.all(np.diff(sb) <= 1e-9 * sb[0])
+    assert res.J < 14.0
+
+
+def test_he1_h2_matches_newton():
+    prob = lmi_sof.models.helicopter("h2")
+    res = lmi_sof.solve(prob, "ilmi")
+    ref = lmi_sof.solve(prob, "newton", G0=res.info["G1"])
+    assert res.status == Status.CONVERGED, res.message
+    assert abs(res.J - ref.J) / ref.J < 1e-3
+    assert res.bound >= res.J
+    assert res.info["certificate_violations"] == 0
+    _check_history(res)
+
+
+@pytest.mark.parametrize("spec", [(4, 1, 2, 0), (7, 2, 2, 4), (10, 2, 3, 7)])
+def test_random_plants_match_newton(spec):
+    n, m, p, seed = spec
+    prob = lmi_sof.models.random_problem(n, m, p, seed=seed)
+    res = lmi_sof.solve(prob, "ilmi")
+    ref = lmi_sof.solve(prob, "newton", G0=res.info["G1"])
+    assert res.status == Status.CONVERGED, res.message
+    assert abs(res.J - ref.J) / ref.J < 1e-3
+    assert res.info["certificate_violations"] == 0
+
+
+@pytest.mark.slow
+def test_ten_random_plants_match_newton():
+    specs = [(4, 1, 2), (5, 2, 2), (6, 2, 2), (6, 2, 3), (7, 2, 2), (8, 2, 3), (9, 3, 3),
+             (10, 2, 3), (11, 3, 4), (12, 3, 3)]
+    for seed, (n, m, p) in enumerate(specs):
+        prob = lmi_sof.models.random_problem(n, m, p, seed=seed)
+        res = lmi_sof.solve(prob, "ilmi")
+        ref = lmi_sof.solve(prob, "newton", G0=res.info["G1"])
+        assert res.info["certificate_violations"] == 0
+        assert res.status == Status.CONVERGED and abs(res.J - ref.J) / ref.J < 1e-3, prob.name
+
+
+def test_structure_mask_is_kept():
+    prob = lmi_sof.models.random_problem(8, 2, 3, seed=5)
+    mask = np.array([[1, 1, 0], [0, 1, 1]], bool)
+    pm = prob.with_mask(mask)
+    res = lmi_sof.solve(pm, "ilmi")
+    assert res.status == Status.CONVERGED, res.message
+    assert np.all(res.G[~mask] == 0.0)
+    ref = lmi_sof.solve(pm, "newton", G0=res.info["G1"])
+    assert abs(res.J - ref.J) / ref.J < 1e-3
+
+
+def test_dyu_change_of_variable():
+    base = lmi_sof.models.helicopter("lq")
+    Dyu = np.array([[0.05, -0.02]])
+    prob = lmi_sof.SOFProblem(A=base.A, B=base.B, C=base.C, B1=base.B1, C1=base.C1,
+                              D11=base.D11, D12=base.D12, D21=base.D21, Dyu=Dyu,
+                              mask=None, setting="lq")
+    res = lmi_sof.solve(prob, "ilmi")
+    ref = lmi_sof.solve(prob, "newton", G0=res.info["G1"])
+    assert res.status == Status.CONVERGED, res.message
+    assert abs(res.J - ref.J) / ref.J < 1e-3
+    masked = prob.with_mask(np.array([[True], [False]]))
+    out = lmi_sof.solve(masked, "ilmi")
+    assert out.status == Status.UNSUPPORTED and "Dyu" in out.message
+
+
+def test_start_from_G0():
+    prob = lmi_sof.models.helicopter("lq")
+    G0 = np.array([[1.6], [-6.5]])
+    res = lmi_sof.solve(prob, "ilmi", G0=G0)
+    assert res.status == Status.CONVERGED
+    assert res.info["phase1"] == "G0"
+    assert abs(res.J - J_HE1_LQ) / J_HE1_LQ < 1e-4
+    bad = lmi_sof.solve(prob, "ilmi", G0=np.zeros((2, 1)))
+    assert bad.status == Status.NOT_STABILIZING
+
+
+def test_sdps_are_dpp_and_symmetric():
+    prob = lmi_sof.models.helicopter("h2")
+    lqr = lqr_solution(prob)
+    sd = scale_problem(prob, J_lqr=lqr.J, X_lqr=lqr.X)
+    rng = np.random.default_rng(0)
+    for mode in ("ccp", "cao"):
+        step = RiccatiStep(sd, margin=1e-8, solver="CLARABEL", settings=CLARABEL_SETTINGS,
+                           mode=mode)
+        assert step.sdp.problem.is_dpp()
+        # blocks symmetric by construction: any values give a symmetric LMI matrix
+        # (Clarabel reads one triangle only, so an asymmetric block would be silently cut)
+        step.set_point(lqr.X * 1.1, alpha=0.3)
+        R = rng.standard_normal((sd.n, sd.n))
+        step.P.value = R + R.T
+        step.theta.value = rng.standard_normal(sd.k)
+        for con in step.sdp.problem.constraints:
+            if isinstance(con, cp.constraints.PSD):
+                V = con.args[0].value
+                assert np.abs(V - V.T).max() <= 1e-12 * max(1.0, np.abs(V).max())
+    sv = SVStep(sd, margin=1e-8, solver="CLARABEL", settings=CLARABEL_SETTINGS)
+    assert sv.sdp.problem.is_dpp()
+    # HE1 (h2) is badly scaled (J* ~ 9e-3): the scaled LQR cost is 1
+    assert sd.J_scale == pytest.approx(lqr.J)
+
+
+def test_certificate_detects_violation():
+    prob = lmi_sof.models.helicopter("lq")
+    G = np.array([[1.6], [-6.5]])
+    model = lmi_sof.CostModel(prob)
+    P = model.point(G).P
+    assert certify(prob, G, P * 1.001).ok
+    bad = certify(prob, G, P * 0.99)
+    assert not bad.ok and bad.violation == pytest.approx(0.01 / 0.99, rel=1e-6)
+
+
+def test_non_stabilisable_plant():
+    A = np.diag([1.0, -1.0])
+    prob = lmi_sof.SOFProblem.lq(A, np.array([[0.0], [1.0]]), np.eye(2), np.eye(2), np.eye(1),
+                                 np.eye(2))
+    res = lmi_sof.solve(prob, "ilmi")
+    assert res.status == Status.NO_STABILIZING_GAIN
+    assert "phase 0" in res.message and not np.isfinite(res.J)
+
+
+def test_phase1_infeasible_without_fallback():
+    res = lmi_sof.solve(_unstable_uncontrolled(), "ilmi", fallback=False)
+    assert res.status == Status.INFEASIBLE
+    assert "S-variable" in res.message
+
+
+def test_phase1_both_fail():
+    res = lmi_sof.solve(_unstable_uncontrolled(), "ilmi", cao_max_outer=2)
+    assert res.status == Status.NO_STABILIZING_GAIN
+    assert "Cao" in res.message and "not a proof" in res.message
+
+
+def test_solver_error_is_a_status(monkeypatch):
+    prob = lmi_sof.models.helicopter("lq")
+
+    def boom(self, *args, **kwargs):
+        raise cp.error.SolverError("injected failure")
+
+    monkeypatch.setattr(cp.Problem, "solve", boom)
+    res = lmi_sof.solve(prob, "ilmi", cao_max_outer=1)
+    assert res.status == Status.SOLVER_ERROR
+    assert "solver" in res.message
+
+
+def test_solver_iteration_cap_is_a_status():
+    res = lmi_sof.solve(lmi_sof.models.helicopter("lq"), "ilmi", cao_max_outer=1,
+                        solver_options={"max_iter": 2})
+    assert res.status == Status.SOLVER_ERROR
+
+
+def test_time_limit():
+    prob = lmi_sof.models.random_problem(10, 2, 3, seed=7)
+    res = lmi_sof.solve(prob, "ilmi", time_limit=0.01)
+    assert res.status == Status.TIME_LIMIT
+
+
+def test_sdp_cap():
+    res = lmi_sof.solve(lmi_sof.models.helicopter("lq"), "ilmi", max_sdp=3)
+    assert res.status == Status.MAX_ITERATIONS and res.nsdp == 3
+
+
+def test_scs_is_flagged_uncertified():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = lmi_sof.solve(lmi_sof.models.helicopter("lq"), "ilmi", solver="SCS", max_sdp=3,
+                            solver_options={"max_iters": 5000})
+    assert res.status == Status.UNCERTIFIED
+    assert "SCS" in res.message and "not certified" in res.message
+    assert res.info["solver_settings"]["max_iters"] == 5000
+
+
+def test_bad_options_raise():
+    prob = lmi_sof.models.helicopter("lq")
+    with pytest.raises(ValueError):
+        lmi_sof.solve(prob, "ilmi", solver="MOSEK")
+    with pytest.raises(TypeError):
+        lmi_sof.solve(prob, "ilmi", no_such_option=1)
+
+
+def test_noise_in_measurement_uses_tangent_bound():
+    """D21 != 0 (B_cl depends on G): objective tr Z with the tangent block [[Z, .], [., 2X - P]]."""
+    base = lmi_sof.models.helicopter("lq")
+    prob = lmi_sof.SOFProblem(A=base.A, B=base.B, C=base.C, B1=base.B1, C1=base.C1,
+                              D11=base.D11, D12=base.D12, D21=np.array([[0.3, 0, 0, 0.2]]),
+                              Dyu=None, mask=None, setting="stochastic", feedthrough="ignore")
+    res = lmi_sof.solve(prob, "ilmi")
+    ref = lmi_sof.solve(prob, "newton", G0=res.info["G1"])
+    assert res.status == Status.CONVERGED, res.message
+    assert abs(res.J - ref.J) / ref.J < 1e-3
+    assert res.info["certificate_violations"] == 0
+    plain = lmi_sof.solve(prob, "ilmi", accelerate=False, max_sdp=8)
+    _check_history(plain)
+    sb = plain.history.loc[plain.history.phase == "ccp", "sdp_bound"].to_numpy(dtype=float)
+    assert np.all(np.diff(sb) <= 1e-9 * sb[0])
