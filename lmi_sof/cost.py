@@ -212,7 +212,7 @@ class CostModel:
             Pt = lyap.solve_observability_schur(R1 + R1.T)
             M[i] = (BZ.T @ Pt @ KZ).ravel()
         self.nlyap += k
-        Jg = Dg.reshape(k, -1)  # rows: vec(Δ_i) in G space
+        Jg = Dg.reshape(k, pr.m * pr.p)  # rows: vec(Δ_i) in G space
         CSC = pr.C @ pt.S @ pr.C.T
         H0 = 2.0 * (np.kron(pr.Quu, CSC) + np.kron(pr.B.T @ pt.P @ pr.B, pr.Syy))
         X = Jg @ M.T
@@ -262,7 +262,7 @@ class CostModel:
         """
         pr = self.work
         _, Dg = self._directions(pt)
-        Jg = Dg.reshape(self.param.size, -1)
+        Jg = Dg.reshape(self.param.size, pr.m * pr.p)
         CSC = pr.C @ pt.S @ pr.C.T
         H0 = 2.0 * (np.kron(pr.Quu, CSC) + np.kron(pr.B.T @ pt.P @ pr.B, pr.Syy))
         return Jg @ H0 @ Jg.T

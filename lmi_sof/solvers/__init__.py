@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import time
+import traceback
 from collections.abc import Callable
 
 import numpy as np
 
 from ..errors import (
     DiscreteTimeError,
-    LmiSofError,
     NonFiniteError,
     ShapeError,
     UnknownMethodError,
@@ -107,8 +107,9 @@ def solve(problem, method: str = "newton", G0=None, **options) -> SOFResult:
         return make_result(problem=problem, method=method, G=None, J=np.inf,
                            status=Status.UNSUPPORTED, message=str(exc), nit=0, history=[],
                            time=time.perf_counter() - t0, G0=G0)
-    except (LmiSofError, np.linalg.LinAlgError, ArithmeticError) as exc:
+    except Exception as exc:  # noqa: BLE001 - a failure inside a method is a status
         return make_result(problem=problem, method=method, G=None, J=np.inf,
                            status=Status.SOLVER_ERROR,
                            message=f"{type(exc).__name__}: {exc}", nit=0, history=[],
-                           time=time.perf_counter() - t0, G0=G0)
+                           time=time.perf_counter() - t0, G0=G0,
+                           info={"traceback": traceback.format_exc()})
