@@ -16,6 +16,7 @@ __all__ = [
     "NotStabilizingError",
     "UnsupportedProblemError",
     "UnknownMethodError",
+    "OptionError",
 ]
 
 
@@ -56,6 +57,10 @@ class NotStabilizingError(LmiSofError, ValueError):
 
 class UnsupportedProblemError(LmiSofError, NotImplementedError):
     """The combination of options asked for is not supported by this method."""
+
+
+class OptionError(LmiSofError, ValueError):
+    """A method option has an invalid value (the message names the option)."""
 
 
 class UnknownMethodError(LmiSofError, KeyError):

@@ -11,6 +11,7 @@ import numpy as np
 from ..errors import (
     DiscreteTimeError,
     NonFiniteError,
+    OptionError,
     ShapeError,
     UnknownMethodError,
     UnsupportedProblemError,
@@ -19,7 +20,7 @@ from ..errors import (
 from ..result import SOFResult, Status, make_result
 
 # bad input is the caller's to fix: these propagate; everything else becomes a status
-_INPUT_ERRORS = (ShapeError, NonFiniteError, WeightError, DiscreteTimeError)
+_INPUT_ERRORS = (ShapeError, NonFiniteError, WeightError, DiscreteTimeError, OptionError)
 
 __all__ = ["solve", "register", "available_methods"]
 

@@ -37,7 +37,7 @@ from scipy.linalg import solve_continuous_are
 
 from ..bounds import lqr_solution
 from ..cost import CostModel, cost
-from ..errors import ShapeError
+from ..errors import OptionError, ShapeError
 from ..result import SOFResult, Status, make_result
 from . import register
 from .certify import DEFAULT_RTOL, Certificate, certify
@@ -596,7 +596,7 @@ def make_context(problem, method: str, *, max_sdp: int, tol: float, patience: in
     solver = str(solver).upper()
     settings = solver_settings(solver, solver_options)
     if max_sdp < 1 or patience < 1 or not tol >= 0 or not margin > 0:
-        raise ValueError("need max_sdp >= 1, patience >= 1, tol >= 0 and margin > 0")
+        raise OptionError("need max_sdp >= 1, patience >= 1, tol >= 0 and margin > 0")
     return Context(problem=problem, method=method, max_sdp=int(max_sdp), tol=float(tol),
                    patience=int(patience), time_limit=time_limit, solver=solver,
                    settings=settings, margin=float(margin), cert_rtol=float(cert_rtol),

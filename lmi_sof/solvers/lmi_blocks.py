@@ -29,7 +29,7 @@ import cvxpy as cp
 import numpy as np
 from scipy.linalg import matrix_balance, solve_continuous_lyapunov
 
-from ..errors import UnsupportedProblemError
+from ..errors import OptionError, UnsupportedProblemError
 
 __all__ = [
     "CLARABEL_SETTINGS",
@@ -84,7 +84,7 @@ def solver_settings(solver: str, overrides: dict | None = None) -> dict:
     elif solver == "SCS":
         base = dict(SCS_SETTINGS)
     else:
-        raise ValueError(f"solver must be 'CLARABEL' or 'SCS', got {solver!r}")
+        raise OptionError(f"solver must be 'CLARABEL' or 'SCS', got {solver!r}")
     base.update(overrides or {})
     return base
 

@@ -7,6 +7,7 @@ import time
 import numpy as np
 
 from ..cost import CostModel
+from ..errors import OptionError
 from ..result import SOFResult, Status, make_result
 from . import register
 from .common import start_parameters
@@ -39,7 +40,7 @@ def run_descent_method(problem, G0, *, method: str, make_direction, make_fallbac
         if wc.success:
             theta0 = wc.theta
     elif continuation != "shift":
-        raise ValueError(f"continuation must be 'shift' or 'weight', got {continuation!r}")
+        raise OptionError(f"continuation must be 'shift' or 'weight', got {continuation!r}")
     G_start = problem.parametrization.gain(theta0)
     model = CostModel(problem)
     remaining = None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0))

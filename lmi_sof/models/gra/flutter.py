@@ -4,6 +4,15 @@ The p-k iteration (Hassig) solves, for each structural root and each speed,
 ``[p^2 M + p (C - q (b/V) Im Q(k)/k) + (K - q Re Q(k))] h = 0`` with ``k = Im(p) b / V`` updated
 until it is consistent. The Mach number is held fixed (non-matched, constant density), as in
 the seed's Figs. 2.7–2.8 (M 0.71, rho 0.53 kg/m^3).
+
+Root tracking. Each branch is followed by continuation in speed from a low start speed
+(``v_start``, default 5 m/s, where the roots are still at the in-vacuo values) using the full
+complex root and the mode shape (MAC) of the previous step. Starting directly at the first
+reported speed from the in-vacuo frequencies is *not* safe: at 100 m/s the HT mode (9.34 Hz in
+vacuo) has already moved onto the aerodynamically uncoupled wing in-plane mode (9.66 Hz), so a
+nearest-root pick swapped it onto that branch and the HT flutter root near 11.4 Hz was never
+tracked. :func:`pk_matched_roots` is the tracking-free check: it scans the reduced frequency
+and returns every p-k-consistent root at one speed.
 """
 
 from __future__ import annotations
@@ -12,10 +21,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .assemble import GeneralizedStructure
+from .assemble import GeneralizedStructure, assemble
 from .response import GafInterpolant
+from .rfa import RationalFit
 
-__all__ = ["FlutterResult", "pk_flutter", "flutter_crossings"]
+__all__ = ["FlutterResult", "pk_flutter", "flutter_crossings", "pk_matched_roots",
+           "state_space_roots", "state_space_flutter_speed"]
 
 
 @dataclass
@@ -40,6 +51,16 @@ class FlutterResult:
         v = flutter_crossings(self.velocity, self.damping)
         return min(v) if v else float("inf")
 
+    def flutter_branch(self) -> tuple[str, float] | None:
+        """Name and frequency (Hz) of the branch that crosses first (None if none)."""
+        best = None
+        for j, name in enumerate(self.names):
+            v = flutter_crossings(self.velocity, self.damping[:, j:j + 1])
+            if v and (best is None or min(v) < best[0]):
+                f = float(np.interp(min(v), self.velocity, self.freq_hz[:, j]))
+                best = (min(v), name, f)
+        return None if best is None else (best[1], best[2])
+
 
 def flutter_crossings(V: np.ndarray, damping: np.ndarray) -> list[float]:
     """Speeds where a damping column changes sign from positive (stable) to negative."""
@@ -52,32 +73,48 @@ def flutter_crossings(V: np.ndarray, damping: np.ndarray) -> list[float]:
     return out
 
 
-def _pk_root(M, C, K, Qi, q, V, b, lam_guess, tol=1e-7, max_iter=60):
-    # track by the full complex root of the previous speed, not its frequency alone
+def _pk_matrix(M, C, K, Qi, q, V, b, k):
+    n = M.shape[0]
+    Q = Qi(np.array([k]))[0]
+    Keff = K - q * Q.real
+    Ceff = C - q * (b / V) * Q.imag / k
+    Minv = np.linalg.inv(M)
+    return np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ Keff, -Minv @ Ceff]])
+
+
+def _mac(a, b):
+    return abs(np.vdot(a, b)) ** 2 / (np.vdot(a, a).real * np.vdot(b, b).real)
+
+
+def _pk_root(M, C, K, Qi, q, V, b, lam_guess, vec_guess=None, tol=1e-7, max_iter=60):
+    """p-k iteration for one branch; the root is picked by proximity and mode-shape MAC."""
     lam = complex(lam_guess)
     k = max(lam.imag * b / V, 1e-3)
     n = M.shape[0]
-    Minv = np.linalg.inv(M)
+    vec = vec_guess
     for _ in range(max_iter):
-        Q = Qi(np.array([k]))[0]
-        Keff = K - q * Q.real
-        Ceff = C - q * (b / V) * Q.imag / k
-        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ Keff, -Minv @ Ceff]])
-        ev = np.linalg.eigvals(A)
-        ev = ev[ev.imag > 1e-6]
+        ev, R = np.linalg.eig(_pk_matrix(M, C, K, Qi, q, V, b, k))
+        up = ev.imag > 1e-6
+        ev, R = ev[up], R[:n, up]
         if ev.size == 0:
-            return complex(np.nan, np.nan)
-        lam = ev[np.argmin(np.abs(ev - lam))]
-        k_new = max(lam.imag * b / V, 1e-3)
+            return complex(np.nan, np.nan), vec
+        cost = np.abs(ev - lam) / max(abs(lam), 1e-9)
+        if vec is not None:
+            cost = cost + np.array([1.0 - _mac(vec, R[:, i]) for i in range(len(ev))])
+        i = int(np.argmin(cost))
+        lam_new, vec_new = ev[i], R[:, i]
+        k_new = max(lam_new.imag * b / V, 1e-3)
+        lam, vec_it = lam_new, vec_new
         if abs(k_new - k) < tol:
             break
         k = k_new
-    return lam
+    return lam, vec_it
 
 
 def pk_flutter(struct: GeneralizedStructure, *, k: np.ndarray, Qhh: np.ndarray,
                velocities: np.ndarray, rho: float, b_ref: float,
-               skip: tuple[str, ...] = ("heave", "pitch")) -> FlutterResult:
+               skip: tuple[str, ...] = ("heave", "pitch"), v_start: float = 5.0,
+               n_ramp: int = 40) -> FlutterResult:
     """Track the structural roots over ``velocities`` with the p-k method.
 
     Parameters
@@ -91,21 +128,104 @@ def pk_flutter(struct: GeneralizedStructure, *, k: np.ndarray, Qhh: np.ndarray,
         Reference semichord (m).
     skip : coordinates not tracked (the rigid modes have k -> 0 and are compared through the
         state-space eigenvalues instead).
+    v_start, n_ramp : float, int
+        The branches start from the in-vacuo roots at ``v_start`` and are continued over
+        ``n_ramp`` geometric steps up to ``velocities[0]`` (not reported).
     """
     Qi = GafInterpolant(k, Qhh)
     names = [c for c in struct.coord_names if c not in skip]
     idx = [struct.coord_names.index(c) for c in names]
     w_prev = np.sqrt(np.diag(struct.K)[idx] / np.diag(struct.M)[idx])
-    lam_prev = 1j * w_prev
+    lam_prev = (1j * w_prev).astype(complex)
+    nh = struct.nh
+    vec_prev = [np.eye(nh)[:, i].astype(complex) for i in idx]
+    velocities = np.asarray(velocities, float)
+    ramp = (np.geomspace(v_start, velocities[0], n_ramp, endpoint=False)
+            if velocities[0] > v_start else np.zeros(0))
     F = np.full((len(velocities), len(names)), np.nan)
     G = np.full_like(F, np.nan)
-    for iv, V in enumerate(velocities):
+    for iv, V in enumerate(np.r_[ramp, velocities]):
         q = 0.5 * rho * V ** 2
         for j in range(len(names)):
-            lam = _pk_root(struct.M, struct.C, struct.K, Qi, q, V, b_ref, lam_prev[j])
+            lam, vec = _pk_root(struct.M, struct.C, struct.K, Qi, q, V, b_ref, lam_prev[j],
+                                vec_prev[j])
             if np.isfinite(lam.real):
-                lam_prev[j] = lam
-                F[iv, j] = lam.imag / (2 * np.pi)
-                G[iv, j] = -lam.real / abs(lam)
-    return FlutterResult(velocity=np.asarray(velocities, float), freq_hz=F, damping=G,
-                         names=names)
+                lam_prev[j], vec_prev[j] = lam, vec
+                if iv >= len(ramp):
+                    F[iv - len(ramp), j] = lam.imag / (2 * np.pi)
+                    G[iv - len(ramp), j] = -lam.real / abs(lam)
+    return FlutterResult(velocity=velocities, freq_hz=F, damping=G, names=names)
+
+
+def pk_matched_roots(struct: GeneralizedStructure, *, k: np.ndarray, Qhh: np.ndarray,
+                     velocity: float, rho: float, b_ref: float, k_max: float | None = None,
+                     n_k: int = 1500) -> np.ndarray:
+    """Every p-k-consistent root at one speed, found without branch tracking.
+
+    For each reduced frequency ``k_i`` of a fine grid the fixed-``k`` p-k matrix is solved; a
+    root is consistent where ``Im(p) b / V - k`` changes sign between neighbouring grid points
+    (roots paired by proximity), and it is then refined by the p-k iteration from there.
+
+    Returns
+    -------
+    (nr,) complex roots ``p`` (rad/s, upper half plane), sorted by frequency.
+    """
+    Qi = GafInterpolant(k, Qhh)
+    V, b = float(velocity), float(b_ref)
+    q = 0.5 * rho * V ** 2
+    M, C, K = struct.M, struct.C, struct.K
+    ks = np.linspace(1e-3, k[-1] if k_max is None else k_max, n_k)
+    prev = None
+    found: list[complex] = []
+    for kk in ks:
+        ev = np.linalg.eigvals(_pk_matrix(M, C, K, Qi, q, V, b, kk))
+        ev = ev[ev.imag > 1e-6]
+        res = ev.imag * b / V - kk
+        if prev is not None:
+            pev, pres = prev
+            for e, r in zip(ev, res, strict=True):
+                j = int(np.argmin(np.abs(pev - e)))
+                if np.sign(pres[j]) != np.sign(r):
+                    lam, _ = _pk_root(M, C, K, Qi, q, V, b, e)
+                    if np.isfinite(lam.real) and not any(abs(lam - f) < 1e-6 * abs(lam)
+                                                         for f in found):
+                        found.append(lam)
+        prev = (ev, res)
+    out = np.array(found, complex)
+    return out[np.argsort(out.imag)]
+
+
+def state_space_roots(struct: GeneralizedStructure, fit_h: RationalFit,
+                      fit_g: list[RationalFit], *, velocity: float, rho: float,
+                      b_ref: float) -> np.ndarray:
+    """Eigenvalues (rad/s) of the homogeneous RFA state space at ``velocity`` (fixed Mach)."""
+    s = assemble(struct, fit_h, fit_g, velocity=velocity, q_dyn=0.5 * rho * velocity ** 2,
+                 b_ref=b_ref)
+    return np.linalg.eigvals(s.A)
+
+
+def state_space_flutter_speed(struct: GeneralizedStructure, fit_h: RationalFit,
+                              fit_g: list[RationalFit], *, rho: float, b_ref: float,
+                              v_grid: np.ndarray, tol: float = 0.05
+                              ) -> tuple[float, float]:
+    """First speed on ``v_grid`` (refined by bisection) where the RFA state space goes unstable.
+
+    Returns ``(V_f, f_Hz)`` of the unstable root, ``(inf, nan)`` if it is stable on the grid.
+    """
+    def worst(v):
+        ev = state_space_roots(struct, fit_h, fit_g, velocity=v, rho=rho, b_ref=b_ref)
+        return ev[int(np.argmax(ev.real))]
+
+    v_grid = np.asarray(v_grid, float)
+    lo = None
+    for v in v_grid:
+        if worst(v).real > 0:
+            if lo is None:
+                return float(v), float(abs(worst(v).imag) / (2 * np.pi))
+            a, b = lo, float(v)
+            while b - a > tol:
+                c = 0.5 * (a + b)
+                a, b = (a, c) if worst(c).real > 0 else (c, b)
+            return 0.5 * (a + b), float(abs(worst(b).imag) / (2 * np.pi))
+        lo = float(v)
+    return float("inf"), float("nan")
