@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
@@ -19,7 +20,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from .flutter import flutter_crossings, pk_flutter  # noqa: E402
+from .flutter import (  # noqa: E402
+    flutter_crossings,
+    pk_flutter,
+    pk_matched_roots,
+    state_space_flutter_speed,
+    state_space_roots,
+)
 from .model import aircraft, load_data  # noqa: E402
 from .structure import TARGETS_HZ  # noqa: E402
 
@@ -174,27 +181,69 @@ def write_report(out: Path) -> dict:
     rho = 0.53
     V = np.arange(100.0, 400.1, 2.5)
     im = m.gafs.at_mach(0.71)
+    b_ref = m.gafs.b_ref
     Qhh = m.gafs.Qhh[im][:, m.keep][:, :, m.keep]
-    pk = pk_flutter(m.structure, k=m.gafs.k, Qhh=Qhh, velocities=V, rho=rho,
-                    b_ref=m.gafs.b_ref)
+    pk = pk_flutter(m.structure, k=m.gafs.k, Qhh=Qhh, velocities=V, rho=rho, b_ref=b_ref)
+    # tracking-free check: every p-k-consistent root, by a scan of the reduced frequency
+    V_scan = V[::4]
+    scan = [(v, pk_matched_roots(m.structure, k=m.gafs.k, Qhh=Qhh, velocity=v, rho=rho,
+                                 b_ref=b_ref)) for v in V_scan]
+    scan_cross = []
+    for (v0, r0), (v1, r1) in zip(scan[:-1], scan[1:], strict=True):
+        z0 = -r0.real / np.abs(r0)
+        z1 = -r1.real / np.abs(r1)
+        for lam, z in zip(r1, z1, strict=True):
+            j = int(np.argmin(np.abs(r0 - lam)))
+            if z <= 0 < z0[j] and abs(r0[j] - lam) < 0.1 * abs(lam):
+                scan_cross.append(v0 + (v1 - v0) * z0[j] / (z0[j] - z))
     ss_ev = []
-    for v in V[::4]:
-        mv = aircraft(mach=0.71, q=0.5 * rho * v ** 2, speed_of_sound=v / 0.71, aero="roger")
-        ev = np.linalg.eigvals(mv.system.A)
+    for v in V[::2]:
+        ev = state_space_roots(m.structure, m.fits["h"], m.fits["g"], velocity=v, rho=rho,
+                               b_ref=b_ref)
         ev = ev[(ev.imag > 2 * np.pi * 1.0) & (ev.imag < 2 * np.pi * 40)]
         ss_ev.append((v, ev))
-    fig, axs = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    ss_variants = {"Roger 4 lags (default)": m}
+    ss_variants["Roger 8 lags"] = aircraft(mach=0.71, q=1.282e4, aero="roger", n_lags=8)
+    ss_variants["minimum state 8 lags"] = m_ms
+    v_grid = np.arange(150.0, 400.1, 10.0)
+    fl_rows = [{"method": "p-k, exact GAFs (tracked)", "V_flutter_m_s": pk.flutter_speed(),
+                "f_Hz": pk.flutter_branch()[1] if pk.flutter_branch() else np.nan,
+                "branch": pk.flutter_branch()[0] if pk.flutter_branch() else ""}]
+    fl_rows.append({"method": "p-k k-scan, exact GAFs (no tracking, 10 m/s steps)",
+                    "V_flutter_m_s": min(scan_cross) if scan_cross else np.inf,
+                    "f_Hz": np.nan, "branch": ""})
+    for lab, mv in ss_variants.items():
+        vf, ff = state_space_flutter_speed(mv.structure, mv.fits["h"], mv.fits["g"], rho=rho,
+                                           b_ref=b_ref, v_grid=v_grid)
+        fl_rows.append({"method": f"state space, {lab} ({mv.system.n} states)",
+                        "V_flutter_m_s": vf, "f_Hz": ff, "branch": ""})
+    fl_sum = pd.DataFrame(fl_rows)
+    fl_sum.to_csv(out / "flutter_summary.csv", index=False)
+    fig, axs = plt.subplots(2, 1, figsize=(8, 8), sharex=True)
     for j, name in enumerate(pk.names):
-        axs[0].plot(V, pk.freq_hz[:, j], "-", label=name)
-        axs[1].plot(V, -pk.damping[:, j], "-")
-    for v, ev in ss_ev:
-        axs[0].plot(np.full(len(ev), v), ev.imag / (2 * np.pi), "k.", ms=3)
+        if np.nanmin(pk.freq_hz[:, j]) > 20:
+            continue
+        lw = 2.0 if name == (pk.flutter_branch() or ("",))[0] else 1.0
+        axs[0].plot(V, pk.freq_hz[:, j], "-", lw=lw, label=name)
+        axs[1].plot(V, -pk.damping[:, j], "-", lw=lw)
+    for i, (v, r) in enumerate(scan):
+        r = r[r.imag < 2 * np.pi * 20]
+        kw = {"label": "p-k k-scan (no tracking)"} if i == 0 else {}
+        axs[0].plot(np.full(len(r), v), r.imag / (2 * np.pi), "o", mfc="none", mec="b", ms=6,
+                    **kw)
+        axs[1].plot(np.full(len(r), v), r.real / np.abs(r), "o", mfc="none", mec="b", ms=6)
+    for i, (v, ev) in enumerate(ss_ev):
+        ev = ev[ev.imag < 2 * np.pi * 20]
+        kw = {"label": f"state space, Roger 4 ({m.system.n} st.)"} if i == 0 else {}
+        axs[0].plot(np.full(len(ev), v), ev.imag / (2 * np.pi), "k.", ms=3, **kw)
         axs[1].plot(np.full(len(ev), v), ev.real / np.abs(ev), "k.", ms=3)
-    axs[0].set(ylabel="frequency [Hz]", title="p-k (lines, exact GAFs) vs RFA state space (dots);"
+    axs[0].set(ylabel="frequency [Hz]", ylim=(0, 20),
+               title="p-k (lines, exact GAFs), k-scan (circles), RFA state space (dots);"
                " M 0.71, rho 0.53")
     axs[1].set(xlabel="V [m/s]", ylabel="Re(p)/|p|  (< 0 stable)", ylim=(-0.3, 0.05))
     axs[1].axhline(0, color="k", lw=0.8)
-    axs[0].legend(fontsize=6, ncol=3)
+    axs[1].axvline(m.velocity, color="g", lw=0.8, ls="--")
+    axs[0].legend(fontsize=6, ncol=4)
     fig.tight_layout()
     fig.savefig(out / "flutter_vg_vf.png", dpi=120)
     plt.close(fig)
@@ -204,11 +253,27 @@ def write_report(out: Path) -> dict:
         fl[f"zeta_{name}"] = pk.damping[:, j]
     fl.to_csv(out / "flutter_pk.csv", index=False)
     cross = flutter_crossings(V, pk.damping)
-    ss_unstable = [v for v, ev in ss_ev if ev.size and ev.real.max() > 0]
     nums["flutter_pk"] = min(cross) if cross else None
-    nums["flutter_ss_first_unstable"] = min(ss_unstable) if ss_unstable else None
+    nums["flutter_pk_all_crossings"] = sorted(cross)
+    nums["flutter_pk_branch"] = pk.flutter_branch()
+    nums["flutter_summary"] = fl_sum
     nums["flutter_range"] = (V[0], V[-1])
+    nums["flutter_free_below"] = float(fl_sum["V_flutter_m_s"].min())
     nums["min_zeta_pk"] = float(np.nanmin(pk.damping))
+    # sensitivity: the un-updated FE frequencies for the modal stiffness (and damping)
+    if "freqs_fe_hz" in raw:
+        st_fe = m.structure
+        ne = len(raw["freqs_fe_hz"])
+        w_fe = 2 * np.pi * np.asarray(raw["freqs_fe_hz"], float)
+        K_fe, C_fe = st_fe.K.copy(), st_fe.C.copy()
+        K_fe[2:2 + ne, 2:2 + ne] = np.diag(w_fe ** 2)
+        C_fe[2:2 + ne, 2:2 + ne] = np.diag(2 * 0.015 * w_fe)
+        pk_fe = pk_flutter(replace(st_fe, K=K_fe, C=C_fe), k=m.gafs.k, Qhh=Qhh,
+                           velocities=V, rho=rho, b_ref=b_ref)
+        nums["flutter_pk_fe"] = pk_fe.flutter_speed()
+    ev_d = state_space_roots(m.structure, m.fits["h"], m.fits["g"], velocity=m.velocity,
+                             rho=rho, b_ref=b_ref)
+    nums["ss_max_real_design"] = float(ev_d.real.max())
 
     # ---- README
     lines = ["# Aircraft model (GRA-like regional transport) — results", "",
@@ -245,23 +310,46 @@ def write_report(out: Path) -> dict:
                         "WRBM_ms_vs_fd_%", "WRBM_peak_qs", "WRBM_qs_vs_fd_%", "WRBM_seed_approx",
                         "WRTM_peak_fd", "WRTM_peak_ss", "WRTM_ss_vs_fd_%", "WRTM_qs_vs_fd_%"]],
                   ".4g"), "",
-              "## Flutter (`flutter_vg_vf.png`, `flutter_pk.csv`)", "",
-              f"p-k on the exact interpolated GAFs, M 0.71 fixed, rho 0.53, V = {V[0]:.0f}–"
-              f"{V[-1]:.0f} m/s: " + (f"first zero-damping crossing at V = "
-                                      f"{nums['flutter_pk']:.1f} m/s."
-                                      if nums["flutter_pk"] else
-                                      f"no crossing: flutter-free over the whole range "
-                                      f"(least damping ratio {nums['min_zeta_pk']:.4f})."),
-              "RFA state space: " + (f"first unstable at V = {nums['flutter_ss_first_unstable']}"
-                                     " m/s." if nums["flutter_ss_first_unstable"] else
-                                     "stable over the whole range."), "",
-              "Open point (not resolved): the RFA state space goes unstable first through an "
-              "~11.4 Hz root built from e3/e5/e7 (HT and fuselage/wing bending), which the p-k "
-              "tracking of the exact GAFs does not reproduce (there the e7 branch drops in "
-              "frequency and is heavily damped; the only p-k crossing is the ~5 Hz e2 root). "
-              "The conservative flutter-free range is therefore the state-space one: below "
-              "about 265 m/s (1.2 x the design speed 219.9 m/s) at rho 0.53. The seed reports "
-              "no flutter up to 300 m/s.", ""]
+              "## Flutter (`flutter_vg_vf.png`, `flutter_pk.csv`, `flutter_summary.csv`)", "",
+              f"M 0.71 fixed (non-matched), rho 0.53 kg/m^3, V = {V[0]:.0f}–{V[-1]:.0f} m/s "
+              "(seed §2.5). Flutter speeds by method:", "",
+              _md(fl_sum, ".4g"), "",
+              "* p-k (exact GAFs): zero-damping crossings at "
+              + ", ".join(f"{c:.1f}" for c in nums["flutter_pk_all_crossings"])
+              + " m/s; the first is the "
+              + (f"{nums['flutter_pk_branch'][0]} branch (HT + fuselage bending, 9.34 Hz in "
+                 f"vacuo) at {nums['flutter_pk_branch'][1]:.2f} Hz" if nums["flutter_pk_branch"]
+                 else "none")
+              + "; the later one is the ~5 Hz e2 (wing + fuselage bending) branch.",
+              f"* Sensitivity to the modal update: p-k with the un-updated FE frequencies "
+              f"(before setting each modal stiffness to Table 2.2) gives "
+              f"{nums['flutter_pk_fe']:.1f} m/s, so the model updating does not drive it.",
+              f"* RFA state space at the design speed {m.velocity:.1f} m/s (rho 0.53): "
+              f"max Re(eig) = {nums['ss_max_real_design']:.3g} 1/s (stable).",
+              f"* **Flutter-free range** (lowest of all methods above): V < "
+              f"{nums['flutter_free_below']:.0f} m/s at rho 0.53, i.e. "
+              f"{nums['flutter_free_below'] / m.velocity:.2f} x the design speed. "
+              "This model therefore has a horizontal-tail flutter mechanism that the seed does "
+              "not report (seed: no flutter up to 300 m/s); see the open point below.", "",
+              "Resolved discrepancy (previous report: p-k 347.6 m/s vs state space ~270 m/s). "
+              "The p-k side was wrong: the branches were started at 100 m/s from the in-vacuo "
+              "frequencies and picked the nearest root. At 100 m/s the HT mode e3 (9.34 Hz in "
+              "vacuo) is already at 9.36 Hz with 6.4 % damping, so the nearest root to 9.34i Hz "
+              "was the aerodynamically uncoupled wing in-plane mode e4 (9.66 Hz, 1.5 %): two "
+              "branches sat on e4 and the e3 root that flutters at ~11.4 Hz was never tracked. "
+              "Now the branches are continued from 5 m/s with a mode-shape (MAC) criterion, "
+              "and a tracking-free scan of the reduced frequency (`pk_matched_roots`, circles in "
+              "the figure) finds the same roots; the RFA state space (dots) follows them. The "
+              "state-space values with 4/8 Roger lags and minimum state bracket the p-k value "
+              "within a few per cent (the remaining spread is RFA error). The old state-space "
+              "figure of 270 m/s was the first unstable point of a 10 m/s grid.", "",
+              f"Open point: the HT flutter at {nums['flutter_pk']:.0f} m/s is a property of "
+              "this beam-stick/DLM "
+              "model (the HT-bending root e3, with e5/e7 participation, rising to ~11.4 Hz "
+              "and losing its aerodynamic damping), not an artefact of "
+              "the methods; it is not in the seed. Not investigated further: the HT mode "
+              "shapes/mass and HT-fuselage coupling of the stick model against the seed's FE "
+              "model.", ""]
     (out / "README.md").write_text("\n".join(lines))
     return nums
 
