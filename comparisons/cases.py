@@ -7,8 +7,11 @@ Case names
 ``AC1``, ``HE1``, ..., any COMPleib name
     :func:`lmi_sof.models.compleib` (REA4 and DIS5 are discrete-time: ``skipped`` rows).
 ``aircraft`` or ``aircraft[key=value,...]``
-    :func:`lmi_sof.models.gra` with the given keyword arguments; reported
-    ``unavailable`` when the model cannot be imported or built.
+    :func:`lmi_sof.models.aircraft` (package ``lmi_sof.models.gra``) with the given
+    keyword arguments, its ``sof_problem()``; reported ``unavailable`` when the model
+    cannot be imported or built.
+``crm`` or ``crm[key=value,...]``
+    :func:`lmi_sof.models.crm`, the DLR-FT CRM GLA benchmark (277 states).
 ``rand[n=6,m=2,p=2,seed=0]``
     :func:`lmi_sof.models.random_problem`.
 
@@ -35,7 +38,7 @@ REFERENCE_J: dict[str, float] = {"HE1-lq": 13.31145053, "HE1-h2": 0.0090942906}
 DEFAULT_COMPLEIB = ("AC1", "AC2", "AC5", "AC6", "AC15", "HE2", "HE3", "HE4", "REA1", "REA2",
                     "DIS1", "DIS2", "NN1", "NN5", "NN9", "TF1", "AC4", "REA4")
 
-DEFAULT_CASES = ("HE1-lq", "HE1-h2", *DEFAULT_COMPLEIB, "aircraft")
+DEFAULT_CASES = ("HE1-lq", "HE1-h2", *DEFAULT_COMPLEIB, "aircraft", "crm")
 
 
 class CaseUnavailable(RuntimeError):
@@ -82,6 +85,8 @@ def parse_case(name: str) -> CaseSpec:
                         {"weights": base[-2:].lower()})
     if base.lower() == "aircraft":
         return CaseSpec(spec.label, "aircraft", dict(spec.options))
+    if base.lower() == "crm":
+        return CaseSpec(spec.label, "crm", dict(spec.options))
     if base.lower() in ("rand", "random"):
         opts = {"n": 6, "m": 2, "p": 2, "seed": 0, **spec.options}
         label = "rand[" + ",".join(f"{k}={opts[k]}" for k in ("n", "m", "p", "seed")) + "]"
@@ -106,7 +111,7 @@ def _group(name: str) -> list[str]:
 
         return [n for n in _compleib_names() if compleib_info(n)["n"] <= 10]
     if name == "all":
-        return ["HE1-lq", "HE1-h2", *_compleib_names(), "aircraft"]
+        return ["HE1-lq", "HE1-h2", *_compleib_names(), "aircraft", "crm"]
     raise KeyError(name)
 
 
@@ -155,6 +160,8 @@ def build(spec: CaseSpec):
                                              seed=int(k["seed"]), name=spec.name)
     if spec.family == "aircraft":
         return _aircraft(spec)
+    if spec.family == "crm":
+        return lmi_sof.models.crm(name=spec.name, **spec.kwargs)
     raise ValueError(f"unknown case family {spec.family!r}")
 
 

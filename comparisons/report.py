@@ -141,7 +141,7 @@ def _case_rank(runs: pd.DataFrame) -> pd.Series:
     except Exception:  # noqa: BLE001 - report must render without the library data
         order = {}
     order.update({"HE1-lq": 0, "HE1-h2": 1})
-    fam_rank = {"helicopter": 0, "aircraft": 1, "compleib": 2, "random": 3}
+    fam_rank = {"helicopter": 0, "aircraft": 1, "crm": 1, "compleib": 2, "random": 3}
     fam = runs.get("family", pd.Series("", index=runs.index)).astype(str)
     return (fam.map(lambda f: fam_rank.get(f, 4)) * 10_000
             + runs["case"].map(lambda c: order.get(c, 9_999)))
@@ -258,7 +258,7 @@ def _section(name: str, runs: pd.DataFrame, traces: pd.DataFrame, man: dict, out
           markdown_table(method_summary(runs)), ""]
     figs = []
     conv_cases = [c for c in runs["case"].unique()
-                  if c in CONVERGENCE_CASES or str(c).startswith("aircraft")]
+                  if c in CONVERGENCE_CASES or str(c).startswith(("aircraft", "crm"))]
     for case in conv_cases:
         for s in sorted(set(runs.loc[runs["case"] == case, "start"].astype(int))):
             fname = f"{name}_convergence_{case.replace('[', '_').replace(']', '')}_s{s}.png"
