@@ -11,7 +11,7 @@ __all__ = ["main", "build_parser"]
 
 _EPILOG = """\
 examples:
-  python -m comparisons main                      default job (HE1 + COMPleib subset), then report
+  python -m comparisons main       default job (HE1, COMPleib subset, aircraft, CRM), then report
   python -m comparisons run --preset sweep && python -m comparisons report
   python -m comparisons run --cases HE1-lq,AC5 --methods newton,'ilmi[max_sdp=200]' --starts 0-2
   python -m comparisons run --cases compleib --methods newton --scheduler tcp://host:8786
@@ -22,14 +22,15 @@ examples:
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("what to run")
     g.add_argument("--preset", choices=sorted(PRESETS), default=None,
-                   help="start from a named configuration: 'main' (HE1 + a COMPleib subset, "
+                   help="start from a named configuration: 'main' (HE1, a COMPleib subset, "
+                        "aircraft, CRM, "
                         "all methods, starts 0,1, timeout 30 s, 2 jobs, table 'main') or 'sweep' "
                         "(all 62 COMPleib x newton, ilmi[max_n=20], bfgs, anderson-moore, "
                         "start 0, timeout 60 s, 2 jobs, table 'sweep'); other options "
                         "override it")
     g.add_argument("--cases", action="append", metavar="LIST",
                    help="comma-separated cases or groups: HE1-lq, HE1-h2, any COMPleib name "
-                        "(AC5, NN1, ...), aircraft[key=value,...], rand[n=6,m=2,p=2,seed=0]; "
+                        "(AC5, NN1, ...), aircraft[key=value,...], crm, rand[n=6,m=2,p=2,seed=0]; "
                         "groups default, he1, compleib, small (n <= 10), all. Repeatable. "
                         "Default: the preset's, else 'default'")
     g.add_argument("--methods", action="append", metavar="LIST",
