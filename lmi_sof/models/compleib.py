@@ -20,7 +20,9 @@ from ..problem import SOFProblem
 
 __all__ = ["compleib", "compleib_names", "compleib_info", "DISCRETE_TIME"]
 
-#: COMPleib marks these models "discrete model" in their source comments
+#: COMPleib marks these models "discrete model" in their source comments. AC5 comes from a
+#: discrete-time design paper too and its A has every eigenvalue near 1, but COMPleib does not
+#: mark it and the SOF literature uses it as a continuous-time test problem; so do we.
 DISCRETE_TIME = frozenset({"REA4", "DIS5"})
 
 _KEYS = ("A", "B1", "B", "C1", "C", "D11", "D12", "D21")

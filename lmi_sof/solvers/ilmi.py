@@ -18,6 +18,13 @@ Method ``"ilmi"`` (see ``notes/ilmi.md`` §0, §5):
   tangent inequality ``P^-1 >= 2X^-1 - X^-1 P X^-1`` after a congruence with ``X``),
   again an upper bound tight at ``P = X``.
 
+A Clarabel answer that is not ``optimal`` is retried once with
+:data:`~lmi_sof.solvers.lmi_blocks.CLARABEL_RETRY_SETTINGS` (more static
+regularisation, no presolve, more iterations; both attempts are history rows and
+count as SDPs). A failed phase-2 step keeps the best certified point and
+re-linearises there with a larger inflation; ``solver_error`` only after
+``MAX_PHASE2_FAILURES`` failures in a row.
+
 Every SDP answer is re-checked in numpy (:mod:`lmi_sof.solvers.certify`); a
 failed check ends the run with status ``uncertified`` and the size of the
 violation. Structure masks are linear constraints on ``G`` (the gain is an affine
@@ -42,6 +49,7 @@ from ..result import SOFResult, Status, make_result
 from . import register
 from .certify import DEFAULT_RTOL, Certificate, certify
 from .lmi_blocks import (
+    CLARABEL_RETRY_SETTINGS,
     SDP,
     ScaledData,
     SDPOutcome,
@@ -60,6 +68,34 @@ __all__ = ["ilmi", "Context", "Iterate", "initialise", "finish", "STATIONARITY_T
 #: a Newton step would lower ``J`` by at most ``STATIONARITY_TOL`` (relative,
 #: ``g'H^-1 g / 2J``); otherwise ``stalled``.
 STATIONARITY_TOL = 1e-5
+
+#: Phase 2 stops with ``solver_error`` after this many failed SDP steps in a row
+#: (each failure restarts from the best certified point, see :func:`_phase2`).
+MAX_PHASE2_FAILURES = 3
+
+#: After the ``j``-th consecutive phase-2 failure the linearisation point is the
+#: Lyapunov matrix of the best gain inflated by ``δ = 10 margin RELINEARISE_FACTOR^j``.
+RELINEARISE_FACTOR = 100.0
+
+#: When the accelerated phase 2 stalls at a non-stationary point, the Riccati margin
+#: is divided by MARGIN_REDUCTION, at most MAX_MARGIN_REDUCTIONS times.
+MARGIN_REDUCTION = 10.0
+MAX_MARGIN_REDUCTIONS = 3
+
+
+def predicted_decrease(problem, G_hat: np.ndarray) -> float:
+    """Relative decrease ``g'H^-1 g / (2J)`` a Newton step on the true cost would give.
+
+    ``inf`` if the Hessian is not positive definite (and the gradient is nonzero).
+    """
+    model = CostModel(problem)
+    pt = model.point(G_hat)
+    jac = model.grad(pt)
+    H = model.hess(pt)
+    lam = np.linalg.eigvalsh(0.5 * (H + H.T)) if H.size else np.zeros(0)
+    if lam.size and lam[0] > 0:
+        return float(jac @ np.linalg.solve(H, jac)) / (2.0 * max(abs(pt.J), 1e-300))
+    return np.inf if np.linalg.norm(jac) > 0 else 0.0
 
 
 # --------------------------------------------------------------------------- run state
@@ -98,6 +134,10 @@ class Context:
     max_violation_any: float = 0.0
     best: Iterate | None = None
     info: dict = field(default_factory=dict)
+    #: the user's ``solver_options`` (a retry never overrides them)
+    user_options: dict = field(default_factory=dict)
+    #: phase-2 margin reductions so far (the Riccati margin is ``margin / 10^level``)
+    margin_level: int = 0
 
     @property
     def certified_solver(self) -> bool:
@@ -123,11 +163,36 @@ class Context:
         """Whether the SDP cap is reached."""
         return self.nsdp >= self.max_sdp
 
-    def run_sdp(self, sdp: SDP) -> SDPOutcome:
-        """Solve one SDP and count it."""
+    def run_sdp(self, sdp: SDP, *, phase: str | None = None,
+                retry_on: tuple[str, ...] | None = None) -> SDPOutcome:
+        """Solve one SDP and count it; retry a failure once with :data:`CLARABEL_RETRY_SETTINGS`.
+
+        ``phase``: history label; with it, a Clarabel answer that is not ``optimal``
+        (or, with ``retry_on``, whose status is in ``retry_on``) is recorded as a
+        failed attempt and the SDP re-solved once with more regularisation (a second
+        counted SDP). Of the two answers the better one (:attr:`SDPOutcome.rank`) is
+        kept; its ``retry`` field says what happened.
+        """
         out = sdp.solve(time_left=self.time_left())
         self.nsdp += 1
-        return out
+        want = out.status != "optimal" if retry_on is None else out.status in retry_on
+        if (phase is None or not want or not self.certified_solver or self.out_of_time()
+                or self.out_of_sdps()):
+            return out
+        saved = ({v: v.value for v in sdp.problem.variables()} if out.solved else None)
+        self.record(phase=phase, out=out, cert=None, accepted=False,
+                    retry="failed; retried with more regularisation")
+        self.info["sdp_retries"] = self.info.get("sdp_retries", 0) + 1
+        retry = {k: v for k, v in CLARABEL_RETRY_SETTINGS.items() if k not in self.user_options}
+        out2 = sdp.solve(time_left=self.time_left(), overrides=retry)
+        self.nsdp += 1
+        if out2.rank >= out.rank:
+            if out2.solved:
+                self.info["sdp_retries_solved"] = self.info.get("sdp_retries_solved", 0) + 1
+            return replace(out2, retry=f"retry ({out.status} -> {out2.status})")
+        for v, val in (saved or {}).items():  # the first answer was better: restore it
+            v.value = val
+        return replace(out, retry=f"retry worse ({out2.status}); first answer kept")
 
     def record(self, *, phase: str, out: SDPOutcome | None, cert: Certificate | None,
                accepted: bool, **extra) -> None:
@@ -149,6 +214,8 @@ class Context:
             "solver_status": out.status if out is not None else "none",
             "solver_iterations": out.iterations if out is not None else 0,
             "time": self.elapsed(),
+            "retry": out.retry if out is not None else None,
+            "margin_level": self.margin_level,
         }
         row.update(extra)
         self.history.append(row)
@@ -189,7 +256,10 @@ class Context:
 
     def converged(self, phase: str) -> bool:
         """Relative bound decrease over the last ``patience`` steps of ``phase`` below ``tol``."""
-        b = [h["bound"] for h in self.history if h["phase"] == phase]
+        # only completed steps count (not failed attempts, retries or restarts)
+        b = [h["bound"] for h in self.history
+             if h["phase"] == phase and h.get("step") is not None
+             and h.get("margin_level", 0) == self.margin_level]
         if len(b) <= self.patience:
             return False
         old, new = b[-1 - self.patience], b[-1]
@@ -341,7 +411,8 @@ def _cao(ctx: Context, sd: ScaledData, X0: np.ndarray, *, max_outer: int,
 
     def trial(alpha: float):
         step.set_point(X, alpha)
-        out = ctx.run_sdp(step.sdp)
+        out = ctx.run_sdp(step.sdp, phase=label,
+                          retry_on=("solver_error", "optimal_inaccurate", "infeasible_inaccurate"))
         if not out.solved:
             ctx.record(phase=label, out=out, cert=None, accepted=False, alpha=alpha)
             return out, None, None, None
@@ -445,7 +516,7 @@ def _sv(ctx: Context, sd: ScaledData, K: np.ndarray, *, label: str):
     """One S-variable SDP; returns ``(Gs, Ps, cert, why)`` (``Gs`` None on failure)."""
     sv = SVStep(sd, margin=ctx.margin, solver=ctx.solver, settings=ctx.settings)
     sv.Kref.value = K
-    out = ctx.run_sdp(sv.sdp)
+    out = ctx.run_sdp(sv.sdp, phase=label)
     if not out.solved:
         ctx.record(phase=label, out=out, cert=None, accepted=False)
         return None, None, None, out, (f"solver status {out.status}"
@@ -600,7 +671,7 @@ def make_context(problem, method: str, *, max_sdp: int, tol: float, patience: in
     return Context(problem=problem, method=method, max_sdp=int(max_sdp), tol=float(tol),
                    patience=int(patience), time_limit=time_limit, solver=solver,
                    settings=settings, margin=float(margin), cert_rtol=float(cert_rtol),
-                   verbose=bool(verbose))
+                   verbose=bool(verbose), user_options=dict(solver_options or {}))
 
 
 def prepare(ctx: Context, *, scaling: bool, G0):
@@ -775,41 +846,62 @@ def _phase2(ctx: Context, sd: ScaledData, X: np.ndarray, *, accelerate: bool
                        mode="ccp")
     aa = _Anderson()
     G_cur = ctx.best.Gs
-    nit = 0
+    nit = fails = 0
     while True:
         if ctx.out_of_sdps():
             return Status.MAX_ITERATIONS, f"SDP cap {ctx.max_sdp} reached", nit
         if ctx.out_of_time():
             return Status.TIME_LIMIT, f"time limit {ctx.time_limit:g} s reached", nit
+        step.margin = ctx.margin * MARGIN_REDUCTION ** -ctx.margin_level
         step.set_point(X)
-        out = ctx.run_sdp(step.sdp)
+        out = ctx.run_sdp(step.sdp, phase="ccp")
         nit += 1
+        why = None
         if not out.solved:
             ctx.record(phase="ccp", out=out, cert=None, accepted=False)
             if ctx.out_of_time():
                 return Status.TIME_LIMIT, f"time limit {ctx.time_limit:g} s reached", nit
-            return (Status.SOLVER_ERROR,
-                    f"phase-2 SDP {nit} failed (status {out.status}"
-                    + (f": {out.error}" if out.error else "")
-                    + "); returning the last certified iterate", nit)
-        Gs, Ps = step.solution()
-        cert = ctx.check(sd, Gs, Ps, claimed=out.status == "optimal")
-        if not ctx.acceptable(cert):
-            if out.status == "optimal":
-                ctx.record(phase="ccp", out=out, cert=cert, accepted=False)
-                return (Status.UNCERTIFIED,
-                        f"phase-2 SDP {nit}: the answer failed the numpy re-check "
-                        f"({cert.message}); returning the last certified iterate", nit)
-            # an answer the solver itself flags as inaccurate is no certificate; with
-            # acceleration its gain can still serve as a proposal (certified below by
-            # its own Lyapunov matrix), otherwise the run stops
-            ctx.info["inaccurate_rejected"] = ctx.info.get("inaccurate_rejected", 0) + 1
-            if not accelerate or not np.isfinite(cert.J):
-                ctx.record(phase="ccp", out=out, cert=cert, accepted=False)
+            why = (f"phase-2 SDP {nit} failed (status {out.status}"
+                   + (f": {out.error}" if out.error else "") + ")")
+        else:
+            Gs, Ps = step.solution()
+            # below the user's margin the SDP's P is only a proposal (its gain is
+            # certified by its own Lyapunov matrix below), never a claimed certificate
+            claimed = out.status == "optimal" and ctx.margin_level == 0
+            cert = ctx.check(sd, Gs, Ps, claimed=claimed)
+            if not ctx.acceptable(cert):
+                if claimed:
+                    ctx.record(phase="ccp", out=out, cert=cert, accepted=False)
+                    return (Status.UNCERTIFIED,
+                            f"phase-2 SDP {nit}: the answer failed the numpy re-check "
+                            f"({cert.message}); returning the last certified iterate", nit)
+                # an answer the solver itself flags as inaccurate is no certificate; with
+                # acceleration its gain can still serve as a proposal (certified below by
+                # its own Lyapunov matrix), otherwise it is a failed step
+                ctx.info["inaccurate_rejected"] = ctx.info.get("inaccurate_rejected", 0) + 1
+                if not accelerate or not np.isfinite(cert.J):
+                    ctx.record(phase="ccp", out=out, cert=cert, accepted=False)
+                    why = (f"phase-2 SDP {nit}: inaccurate solver answer failed the re-check "
+                           f"({cert.message})")
+                else:
+                    cert = replace(cert, bound=np.inf)
+        if why is not None:
+            # keep the best certified point and re-linearise there with a larger
+            # inflation δ (a changed, more interior linearisation point); give up only
+            # after MAX_PHASE2_FAILURES failures in a row
+            fails += 1
+            ctx.info["phase2_failures"] = ctx.info.get("phase2_failures", 0) + 1
+            best = ctx.best
+            X_new = sd.inflated_lyapunov(best.Gs, ctx.margin * RELINEARISE_FACTOR ** fails)
+            if fails >= MAX_PHASE2_FAILURES or X_new is None:
                 return (Status.SOLVER_ERROR,
-                        f"phase-2 SDP {nit}: inaccurate solver answer failed the re-check "
-                        f"({cert.message}); returning the last certified iterate", nit)
-            cert = replace(cert, bound=np.inf)
+                        f"{why}; {fails} phase-2 failures in a row; returning the best "
+                        "certified iterate", nit)
+            ctx.info.setdefault("phase2_restarts", []).append(
+                {"nsdp": ctx.nsdp, "reason": why, "inflation": RELINEARISE_FACTOR ** fails})
+            X, G_cur = X_new, best.Gs
+            aa.reset()
+            continue
         extra = {"sdp_bound": cert.bound, "sdp_J": cert.J, "step": "sdp", "omega": 1.0}
         if not accelerate:
             accepted = ctx.offer(sd, Gs, Ps, cert)
@@ -830,7 +922,7 @@ def _phase2(ctx: Context, sd: ScaledData, X: np.ndarray, *, accelerate: bool
             if omega > 1:
                 kind += "+ls"
             chosen = (Gs, Ps, cert)
-            X_lin = sd.inflated_lyapunov(G_next, ctx.margin)
+            X_lin = sd.inflated_lyapunov(G_next, step.margin)
             X_cert = sd.inflated_lyapunov(G_next, ctx.margin, relative=False)
             if X_lin is None or X_cert is None:  # cannot happen for a finite J; be safe
                 X_lin, G_next, kind = Ps, Gs, "sdp"
@@ -847,7 +939,20 @@ def _phase2(ctx: Context, sd: ScaledData, X: np.ndarray, *, accelerate: bool
             G_cur, X = G_next, X_lin
             extra.update(step=kind, omega=omega)
             ctx.record(phase="ccp", out=out, cert=chosen[2], accepted=accepted, **extra)
+        if accepted:  # only progress clears the failure count (no failure/no-gain loops)
+            fails = 0
         if ctx.converged("ccp"):
+            if (accelerate and ctx.margin_level < MAX_MARGIN_REDUCTIONS
+                    and predicted_decrease(ctx.problem, ctx.best.G_hat) > STATIONARITY_TOL):
+                # the bound stalls at a non-stationary point: the relative Riccati margin
+                # (ε ~ margin * ||LMI data||) shifts the fixed point of the step map; go on
+                # with a smaller one (answers then only proposals, see above)
+                ctx.margin_level += 1
+                ctx.info.setdefault("margin_reductions", []).append(
+                    {"nsdp": ctx.nsdp, "margin": ctx.margin * MARGIN_REDUCTION
+                     ** -ctx.margin_level, "J": ctx.best.J})
+                aa.reset()
+                continue
             return (Status.CONVERGED,
                     f"bound decreased by less than {ctx.tol:g} (relative) over "
                     f"{ctx.patience} steps", nit)

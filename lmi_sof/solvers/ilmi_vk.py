@@ -130,10 +130,10 @@ def _alternate(ctx: Context, sd: ScaledData) -> tuple[Status, str, int]:
                 return Status.TIME_LIMIT, f"time limit {ctx.time_limit:g} s reached", nit
             if phase == "vk-P":
                 pstep.set_gain(Gs)
-                out = ctx.run_sdp(pstep.sdp)
+                out = ctx.run_sdp(pstep.sdp, phase=phase)
             else:
                 kstep.set_P(Ps)
-                out = ctx.run_sdp(kstep.sdp)
+                out = ctx.run_sdp(kstep.sdp, phase=phase)
             if not out.solved:
                 ctx.record(phase=phase, out=out, cert=None, accepted=False)
                 if ctx.out_of_time():
@@ -155,7 +155,7 @@ def _alternate(ctx: Context, sd: ScaledData) -> tuple[Status, str, int]:
                                     f"({cert.message}); returning the last certified iterate",
                             nit)
                 accepted = ctx.offer(sd, Gs, Ps, cert)
-                ctx.record(phase=phase, out=out, cert=cert, accepted=accepted)
+                ctx.record(phase=phase, out=out, cert=cert, accepted=accepted, step="sdp")
                 if ctx.converged("vk-P"):
                     return (Status.CONVERGED,
                             f"bound decreased by less than {ctx.tol:g} (relative) over "

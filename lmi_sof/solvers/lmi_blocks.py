@@ -33,6 +33,7 @@ from ..errors import OptionError, UnsupportedProblemError
 
 __all__ = [
     "CLARABEL_SETTINGS",
+    "CLARABEL_RETRY_SETTINGS",
     "SCS_SETTINGS",
     "ScaledData",
     "SDPOutcome",
@@ -65,10 +66,25 @@ CLARABEL_SETTINGS: dict = {
     "iterative_refinement_enable": True,
 }
 
+#: Overrides for the single retry of a failed Clarabel SDP (recorded in the history):
+#: more static regularisation of the KKT system (the default 1e-8 lets qdldl break down
+#: on the ill-conditioned REA3 / AC5 LMIs: "NumericalError"), no presolve, more
+#: iterations. The tolerances are unchanged and the answer is re-checked in numpy anyway.
+CLARABEL_RETRY_SETTINGS: dict = {
+    "static_regularization_constant": 1e-7,
+    "presolve_enable": False,
+    "max_iter": 500,
+}
+
 #: SCS settings (tight, but SCS answers are never treated as certified).
 SCS_SETTINGS: dict = {"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iters": 200_000}
 
 _SOLVED = ("optimal", "optimal_inaccurate")
+
+#: Floor of the noise normalisation ``cb`` relative to ``||B1~||_F^2`` (see
+#: :func:`scale_problem`): the scaled LQR cost is 1 unless that would make the noise
+#: input larger than ``||B1~||_F / sqrt(CB_FLOOR)``.
+CB_FLOOR = 1e-3
 
 
 def sym(M):
@@ -316,10 +332,18 @@ def scale_problem(problem, *, scaling: bool = True, J_lqr: float | None = None,
     Qxx, Qxu, Quu = joint[:n, :n], joint[:n, n:], joint[n:, n:]
     # noise normalisation: the LQR cost of the scaled problem is 1
     cb = 1.0
+    cb_floor_used = False
     if scaling and J_lqr is not None and X_lqr is not None and np.isfinite(J_lqr) and J_lqr > 0:
         Xs = X_lqr * t[:, None] * t[None, :] / cw
         cb = float(np.sum(Xs * (B1 @ B1.T)))
         cb = cb if cb > 0 and np.isfinite(cb) else 1.0
+        # floor: an LQR cost that is (nearly) zero -- DLR1: the control can cancel the
+        # performance output exactly, Qxx - Qxu R^-1 Qxu' = 0 -- would blow the noise up
+        # (~1e8 there) and make every SDP numerically singular
+        floor = CB_FLOOR * float(np.sum(B1 * B1))
+        if cb < floor:
+            cb_floor_used = True
+            cb = floor
     B1 = B1 / np.sqrt(cb)
     D21 = D21 / np.sqrt(cb)
     # admissible set in scaled coordinates: vec_row(G~) = diag(d) (g0 + N θ)
@@ -337,7 +361,7 @@ def scale_problem(problem, *, scaling: bool = True, J_lqr: float | None = None,
         structure = "affine"
     info = {"state_scaling": t.tolist(), "input_scaling": du.tolist(),
             "output_scaling": dy.tolist(), "weight_scaling": cw, "noise_scaling": cb,
-            "structure": structure}
+            "structure": structure, "noise_scaling_floor": cb_floor_used}
     return ScaledData(problem=pr, A=A, B=B, C=C, B1=B1, D21=D21, Qxx=Qxx, Qxu=Qxu, Quu=Quu,
                       Rinv=np.linalg.inv(Quu), Fx=F[:, :n], Fu=F[:, n:], t=t, du=du, dy=dy,
                       cw=cw, cb=cb, Mmap=Mmap, cmap=cmap, structure=structure, info=info)
@@ -362,6 +386,8 @@ class SDPOutcome:
     value : float
         Objective value (``nan`` if unsolved).
     error : str or None
+    retry : str or None
+        Set on the outcome of a retry (what it was and which answer was kept).
     """
 
     status: str
@@ -370,11 +396,21 @@ class SDPOutcome:
     iterations: int | None
     value: float
     error: str | None = None
+    retry: str | None = None
 
     @property
     def solved(self) -> bool:
         """Whether a primal point is available (optimal or optimal_inaccurate)."""
         return self.status in _SOLVED
+
+    @property
+    def rank(self) -> int:
+        """Quality of the answer: 3 optimal, 2 inaccurate, 1 infeasible, 0 failure."""
+        if self.status == "optimal":
+            return 3
+        if self.status == "optimal_inaccurate":
+            return 2
+        return 1 if self.status.startswith("infeasible") else 0
 
 
 class SDP:
@@ -398,9 +434,14 @@ class SDP:
         self.name = name
         self.nsolve = 0
 
-    def solve(self, *, time_left: float | None = None) -> SDPOutcome:
-        """Solve with the current parameter values; never raises on solver failure."""
+    def solve(self, *, time_left: float | None = None,
+              overrides: dict | None = None) -> SDPOutcome:
+        """Solve with the current parameter values; never raises on solver failure.
+
+        ``overrides``: settings changed for this solve only (the retry of a failure).
+        """
         kw = dict(self.settings)
+        kw.update(overrides or {})
         if time_left is not None and np.isfinite(time_left) and self.solver == "CLARABEL":
             kw["time_limit"] = max(float(time_left), 1e-3)
         elif time_left is not None and np.isfinite(time_left) and self.solver == "SCS":

@@ -263,3 +263,49 @@ def test_noise_in_measurement_uses_tangent_bound():
     _check_history(plain)
     sb = plain.history.loc[plain.history.phase == "ccp", "sdp_bound"].to_numpy(dtype=float)
     assert np.all(np.diff(sb) <= 1e-9 * sb[0])
+
+
+@pytest.mark.parametrize("name, J_newton", [("REA3", 146.10277608578113),
+                                            ("AC7", 0.0027997606639385843)])
+def test_compleib_clarabel_failures_recovered(name, J_newton):
+    """REA3 / AC7: Clarabel breaks down (NumericalError) on the S-variable SDP; one retry
+    with more static regularisation solves it, and phase 2 reaches Newton's optimum."""
+    res = lmi_sof.solve(lmi_sof.models.compleib(name), "ilmi", time_limit=30)
+    assert res.status == Status.CONVERGED, res.message
+    assert (res.J - J_newton) / J_newton < 1e-3
+    assert res.info["certificate_violations"] == 0
+    assert res.bound >= res.J * (1 - 1e-9)
+    _check_history(res)
+    assert res.nsdp == len(res.history[res.history.solver_status != "none"])
+
+
+def test_dlr1_zero_lqr_cost_noise_floor():
+    """DLR1: J_lqr ~ 1e-16 (the control cancels z); the noise scaling is floored instead of
+    blowing B1 up to ~1e7, so phase 1 succeeds. Near the optimum Clarabel keeps failing
+    (retries and re-linearisations included): the honest status is solver_error (or
+    stalled), never converged ~0.25 % above Newton's J = 0.22148."""
+    res = lmi_sof.solve(lmi_sof.models.compleib("DLR1"), "ilmi", time_limit=30)
+    assert res.info["scaling"]["noise_scaling_floor"]
+    assert res.info["phase1"] == "sv"
+    J_newton = 0.2214810042543215
+    if res.status == Status.CONVERGED:
+        assert (res.J - J_newton) / J_newton < 1e-4
+    else:
+        assert res.status in (Status.SOLVER_ERROR, Status.STALLED), res.message
+    assert res.J < J_newton * 1.01
+    assert res.info.get("sdp_retries", 0) > 0
+    assert res.info["certificate_violations"] == 0
+    _check_history(res)
+
+
+def test_he2_margin_reduction_reaches_newton():
+    """HE2: the relative Riccati margin shifted the fixed point of phase 2 (0.55 % above the
+    optimum); reducing it at a non-stationary stall reaches Newton's J (certified)."""
+    res = lmi_sof.solve(lmi_sof.models.compleib("HE2"), "ilmi", time_limit=30)
+    J_newton = 11.794624444891948
+    assert res.status in (Status.CONVERGED, Status.STALLED), res.message
+    assert (res.J - J_newton) / J_newton < 1e-3
+    assert res.info["margin_reductions"]
+    assert res.info["certificate_violations"] == 0
+    assert res.bound >= res.J * (1 - 1e-9)
+    _check_history(res)
