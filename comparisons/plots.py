@@ -20,6 +20,7 @@ _COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e
            "#7f7f7f", "#bcbd22", "#17becf"]
 _MARKERS = ["o", "s", "^", "v", "D", "P", "X", "*", "<", ">"]
 DPI = 110
+_NEUTRAL_OPTIONS = {"max_n", "max_nvar", "time_limit", "max_sdp"}
 
 
 def method_style(method: str) -> dict:
@@ -27,6 +28,11 @@ def method_style(method: str) -> dict:
     base = method.split("[")[0]
     i = KNOWN_METHODS.index(base) if base in KNOWN_METHODS else \
         len(KNOWN_METHODS) + sum(map(ord, base)) % 3
+    # a variant (options beyond size caps and budgets) gets its own colour
+    opts = method[len(base):].strip("[]").split(",") if "[" in method else []
+    variant = sorted(o for o in opts if o.split("=")[0].strip() not in _NEUTRAL_OPTIONS)
+    if variant:
+        i = len(KNOWN_METHODS) + sum(map(ord, ",".join(variant))) % 3
     return {"color": _COLORS[i % len(_COLORS)], "marker": _MARKERS[i % len(_MARKERS)]}
 
 

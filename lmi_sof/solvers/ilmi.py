@@ -61,7 +61,7 @@ from .lmi_blocks import (
     sym,
 )
 
-__all__ = ["ilmi", "Context", "Iterate", "initialise", "finish", "STATIONARITY_TOL"]
+__all__ = ["ilmi", "Context", "Iterate", "initialise", "start_run", "finish", "STATIONARITY_TOL"]
 
 #: A run whose bound stopped decreasing is reported ``converged`` only if the limit
 #: is (nearly) a local minimum of the true cost: the Hessian is positive definite and
@@ -757,19 +757,32 @@ def ilmi(problem, G0=None, *, max_sdp: int = 300, tol: float = 1e-7, patience: i
     ctx = make_context(problem, "ilmi", max_sdp=max_sdp, tol=tol, patience=patience,
                        time_limit=time_limit, solver=solver, margin=margin,
                        cert_rtol=cert_rtol, verbose=verbose, solver_options=solver_options)
+    sd, start, done = start_run(ctx, G0, scaling=scaling, fallback=fallback,
+                                cao_max_outer=cao_max_outer)
+    if done is not None:
+        return done
+    ctx.info["bound1"] = ctx.best.bound
+    status, message, nit = _phase2(ctx, sd, start.X, accelerate=accelerate)
+    return finish(ctx, status=status, message=f"{start.message}; {message}", G0=G0, nit=nit)
+
+
+def start_run(ctx: Context, G0, *, scaling: bool, fallback: bool, cao_max_outer: int):
+    """Scaling, phase 0 and phase 1 shared by ``ilmi`` and ``ilmi-vk``.
+
+    Returns ``(scaled_data, start, done)``; ``done`` is the finished result when the run
+    ends here (no free gain parameter, or no certified stabilising start).
+    """
     sd, lqr = prepare(ctx, scaling=scaling, G0=G0)
     if sd.k == 0:
-        return _no_freedom(ctx, sd, G0)
+        return sd, None, _no_freedom(ctx, sd, G0)
     start = initialise(ctx, sd, G0, lqr, fallback=fallback, cao_max_outer=cao_max_outer)
     ctx.info["phase1"] = start.phase1
     ctx.info["phase1_message"] = start.message
     if start.status is not None:
-        return finish(ctx, status=start.status, message=start.message, G0=G0, nit=0)
+        return sd, start, finish(ctx, status=start.status, message=start.message, G0=G0, nit=0)
     ctx.info["G1"] = ctx.best.G_hat.copy()
     ctx.info["J1"] = ctx.best.J
-    ctx.info["bound1"] = ctx.best.bound
-    status, message, nit = _phase2(ctx, sd, start.X, accelerate=accelerate)
-    return finish(ctx, status=status, message=f"{start.message}; {message}", G0=G0, nit=nit)
+    return sd, start, None
 
 
 def _line_search(ctx: Context, sd: ScaledData, G_from: np.ndarray, G_to: np.ndarray,

@@ -22,7 +22,7 @@ import numpy as np
 from ..result import SOFResult, Status
 from . import register
 from .certify import DEFAULT_RTOL
-from .ilmi import Context, finish, initialise, make_context, prepare
+from .ilmi import Context, finish, make_context, start_run
 from .lmi_blocks import SDP, ScaledData, sym
 
 __all__ = ["ilmi_vk"]
@@ -101,18 +101,10 @@ def ilmi_vk(problem, G0=None, *, max_sdp: int = 300, tol: float = 1e-7, patience
     ctx = make_context(problem, "ilmi-vk", max_sdp=max_sdp, tol=tol, patience=patience,
                        time_limit=time_limit, solver=solver, margin=margin,
                        cert_rtol=cert_rtol, verbose=verbose, solver_options=solver_options)
-    sd, lqr = prepare(ctx, scaling=scaling, G0=G0)
-    if sd.k == 0:
-        from .ilmi import _no_freedom
-
-        return _no_freedom(ctx, sd, G0)
-    start = initialise(ctx, sd, G0, lqr, fallback=fallback, cao_max_outer=cao_max_outer)
-    ctx.info["phase1"] = start.phase1
-    ctx.info["phase1_message"] = start.message
-    if start.status is not None:
-        return finish(ctx, status=start.status, message=start.message, G0=G0, nit=0)
-    ctx.info["G1"] = ctx.best.G_hat.copy()
-    ctx.info["J1"] = ctx.best.J
+    sd, start, done = start_run(ctx, G0, scaling=scaling, fallback=fallback,
+                                cao_max_outer=cao_max_outer)
+    if done is not None:
+        return done
     status, message, nit = _alternate(ctx, sd)
     return finish(ctx, status=status, message=f"{start.message}; {message}", G0=G0, nit=nit)
 
