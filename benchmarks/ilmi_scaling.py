@@ -11,7 +11,8 @@ iteration (``accelerate=False``, capped) and Newton from the ILMI phase-1 gain
 * Newton's total seconds.
 
 Writes ``results/ilmi_scaling.csv``, ``results/ilmi_scaling.png`` and
-``results/ilmi_scaling.md``. Run: ``python benchmarks/ilmi_scaling.py``.
+``results/ilmi_scaling.md``. Run: ``python benchmarks/ilmi_scaling.py`` (about 15 min on
+2 cores); ``--plot-only`` redraws the figure from the stored CSV.
 """
 
 from __future__ import annotations
@@ -110,7 +111,12 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=300.0)
     ap.add_argument("--plain-cap", type=int, default=40)
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "results")
+    ap.add_argument("--plot-only", action="store_true",
+                    help="redraw ilmi_scaling.png from the stored ilmi_scaling.csv, run nothing")
     args = ap.parse_args()
+    if args.plot_only:
+        plot(pd.read_csv(args.out / "ilmi_scaling.csv"), args.out / "ilmi_scaling.png")
+        return
     warnings.filterwarnings("ignore", message="Solution may be inaccurate")
     args.out.mkdir(parents=True, exist_ok=True)
     df = run(list(range(args.seeds)), args.time_limit, args.plain_cap)
