@@ -145,7 +145,8 @@ def run_sweep(cfg: SweepConfig, *, quiet: bool = False, verbose: bool | None = N
     tasks, direct, already = plan(cfg, store)
     settings = {k: v for k, v in cfg.__dict__.items() if k != "scheduler"}
     settings["scheduler"] = None if cfg.scheduler is None else str(cfg.scheduler)
-    store.write_manifest(argv or [], settings)
+    if tasks or direct:  # a no-op resume must not re-attribute stored rows to this checkout
+        store.write_manifest(argv or [], settings)
     counts: Counter = Counter()
     emit = print
     bar = None
