@@ -106,3 +106,20 @@ def test_von_karman_filter_variance_and_psd():
     ratio = np.abs(H) ** 2 / von_karman_psd(om_s, sigma=sigma, velocity=V)
     band = (om_s > 2 * np.pi * 0.01) & (om_s < 2 * np.pi * 50)
     assert np.all(np.abs(ratio[band] - 1) < 0.06)
+
+
+def test_gla_design_problem_normalised_and_solved_by_newton(model):
+    import lmi_sof
+
+    prob = model.sof_problem()
+    assert prob.gain_shape == (2, 6) and prob.infinite_cost_reason is None
+    # loads are normalised by their open-loop RMS: J(0) is the sum of the load weights, plus
+    # the small open-loop surface motion under hinge moments (weighted as control effort)
+    J0 = lmi_sof.cost(prob, np.zeros(prob.gain_shape))
+    assert 2.1 < J0 < 2.1 * (1 + 1e-4)
+    res = lmi_sof.solve(prob, "newton")
+    assert res.success, res.message
+    assert lmi_sof.bounds(prob).lqr < res.J < 2.1
+    closed = model.gust_response(70.0, G=res.G)
+    opened = model.gust_response(70.0)
+    assert closed.WRBM.abs().max() < 0.9 * opened.WRBM.abs().max()
