@@ -22,7 +22,8 @@ import numpy as np
 from .actuators import Actuator, actuator_matrices
 from .rfa import RationalFit
 
-__all__ = ["GeneralizedStructure", "AeroelasticSystem", "assemble", "drop_flight_path_mode"]
+__all__ = ["GeneralizedStructure", "AeroelasticSystem", "assemble", "drop_flight_path_mode",
+           "mode_acceleration_rows"]
 
 
 @dataclass
@@ -73,6 +74,35 @@ class AeroelasticSystem:
     def n(self) -> int:
         """Number of states."""
         return self.A.shape[0]
+
+
+def mode_acceleration_rows(struct: GeneralizedStructure, r: int) -> tuple[np.ndarray,
+                                                                         np.ndarray]:
+    """Rows of the mode-acceleration recovery of load ``r`` (0: WRBM, 1: WRTM), seed §2.7.
+
+    The elastic deflection is the static (inertia-relieved) response to the applied aerodynamic
+    load minus the dynamic correction of the retained elastic modes,
+    ``u = K^+ (F - M_RR a_R) - sum_e phi_e (M_ee eta_e'' + C_ee eta_e') / K_ee``. The cut load
+    of the static part is the outboard moment of the applied (self-equilibrated) loads, i.e.
+    the aerodynamic load row (full pressure distribution, hence all modes statically) minus the
+    rigid-body inertia relief; the correction uses the mode-displacement (cut-element) rows:
+
+        L_ma = L_aero - inertial_R eta_R'' - sum_e md_e (M_ee eta_e'' + C_ee eta_e') / K_ee
+
+    Returns ``(w_acc, w_vel)``, (nm,) weights on the modal accelerations and velocities
+    (``L_ma = L_aero - w_acc @ eta'' - w_vel @ eta'``). With ``md_e = K_ee inertial_e /
+    M_ee`` (free-vibration identity) this equals force summation less the structural-damping
+    share of the cut load, which the elastic (stiffness) recovery does not carry.
+    """
+    nm = struct.nh - 2
+    w_acc = np.zeros(nm)
+    w_vel = np.zeros(nm)
+    w_acc[:2] = struct.inertial[r, :2]
+    d = np.diag(struct.K)[2:nm]
+    md = struct.mode_displacement[r, 2:nm]
+    w_acc[2:] = md * np.diag(struct.M)[2:nm] / d
+    w_vel[2:] = md * np.diag(struct.C)[2:nm] / d
+    return w_acc, w_vel
 
 
 def assemble(struct: GeneralizedStructure, fit_h: RationalFit, fit_g: list[RationalFit], *,
@@ -231,6 +261,12 @@ def assemble(struct: GeneralizedStructure, fit_h: RationalFit, fit_g: list[Ratio
         e = np.zeros(n)
         e[idx["v"].start + nm + i] = 1.0
         out(f"delta_{c}_rate", e, np.zeros(ng))
+    # mode-acceleration recovery (appended last so the rows above keep their positions)
+    cvel = np.zeros((nm, n))
+    cvel[:, idx["v"].start:idx["v"].start + nm] = np.eye(nm)
+    for r, name in enumerate(("WRBM_ma", "WRTM_ma")):
+        w_acc, w_vel = mode_acceleration_rows(struct, r)
+        out(name, Lx[r] - w_acc @ acc_x - w_vel @ cvel, Lg[r] - w_acc @ acc_g)
     C = np.vstack(Cs)
     Dg = np.vstack(Ds)
 

@@ -168,8 +168,10 @@ class AircraftModel:
 
         Returns
         -------
-        DataFrame with ``t``, ``WRBM``, ``WRTM`` (N m), the sensors, the mode-displacement loads
-        and the control deflections.
+        DataFrame with ``t``, ``WRBM``, ``WRTM`` (N m, force summation), the sensors, the
+        mode-displacement loads ``WRBM_md``, ``WRTM_md``, the control deflections and the
+        mode-acceleration loads ``WRBM_ma``, ``WRTM_ma`` (seed §2.7; see
+        :func:`~lmi_sof.models.gra.assemble.mode_acceleration_rows`).
 
         Raises
         ------
@@ -205,7 +207,11 @@ class AircraftModel:
     def gust_response_frequency_domain(self, gust_length: float, amplitude: float = 1.0,
                                        t_end: float | None = None, *, dt: float = 0.002,
                                        t_pad: float = 30.0) -> pd.DataFrame:
-        """Open-loop 1-cos response with the exact (interpolated) GAFs, by FFT (seed §2.7.3)."""
+        """Open-loop 1-cos response with the exact (interpolated) GAFs, by FFT (seed §2.7.3).
+
+        Columns as :meth:`gust_response` for the loads (``WRBM``/``WRTM`` force summation,
+        ``_md`` mode displacement, ``_ma`` mode acceleration) and the sensors.
+        """
         if not np.isfinite(gust_length) or gust_length <= 0:
             raise GustParameterError(f"gust_length must be positive, got {gust_length}")
         if t_end is None:

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.signal import lsim
 
-from .assemble import GeneralizedStructure
+from .assemble import GeneralizedStructure, mode_acceleration_rows
 
 __all__ = ["GafInterpolant", "frequency_domain_gust_response", "simulate"]
 
@@ -65,7 +65,8 @@ def frequency_domain_gust_response(struct: GeneralizedStructure, *, k: np.ndarra
 
     Returns
     -------
-    FrequencyDomainResult with signals WRBM, WRTM and the accelerometers.
+    FrequencyDomainResult with signals WRBM, WRTM (force summation), WRBM_md, WRTM_md (mode
+    displacement), WRBM_ma, WRTM_ma (mode acceleration) and the accelerometers.
     """
     N = len(gust)
     om = 2 * np.pi * np.fft.rfftfreq(N, dt)
@@ -88,6 +89,11 @@ def frequency_domain_gust_response(struct: GeneralizedStructure, *, k: np.ndarra
     sig = {}
     for r, name in enumerate(("WRBM", "WRTM")):
         sig[name] = L[:, r] - acc @ struct.inertial[r]
+    for r, name in enumerate(("WRBM_md", "WRTM_md")):
+        sig[name] = h[:, :nm] @ struct.mode_displacement[r]
+    for r, name in enumerate(("WRBM_ma", "WRTM_ma")):
+        w_acc, w_vel = mode_acceleration_rows(struct, r)
+        sig[name] = L[:, r] - acc @ w_acc - (1j * om[:, None] * h[:, :nm]) @ w_vel
     for i, s in enumerate(struct.sensor_names):
         sig[s] = acc @ struct.acc[i]
     sig["pitch_rate"] = (1j * om[:, None] * h[:, :nm]) @ struct.pitch[0]
