@@ -169,6 +169,9 @@ def write_report(out: Path) -> dict:
             row[f"{key}_ss_vs_fd_%"] = 100 * (row[f"{key}_peak_ss"] / pfd - 1)
             row[f"{key}_ms_vs_fd_%"] = 100 * (row[f"{key}_peak_minstate"] / pfd - 1)
             row[f"{key}_qs_vs_fd_%"] = 100 * (row[f"{key}_peak_qs"] / pfd - 1)
+        for key in ("WRBM", "WRTM"):  # load recovery on the exact-GAF response (seed §2.7)
+            for lab, col in (("fs", key), ("md", f"{key}_md"), ("ma", f"{key}_ma")):
+                row[f"{key}_{lab}"] = float(fd[col].abs().max())
         row["WRBM_seed_approx"] = SEED_PEAK_WRBM[Lg]
         row["az_cg_peak"] = float(ss["az_cg"].abs().max())
         row["az_wing_tip_peak"] = float(ss["az_wing_tip"].abs().max())
@@ -310,6 +313,10 @@ def write_report(out: Path) -> dict:
                         "WRBM_ms_vs_fd_%", "WRBM_peak_qs", "WRBM_qs_vs_fd_%", "WRBM_seed_approx",
                         "WRTM_peak_fd", "WRTM_peak_ss", "WRTM_ss_vs_fd_%", "WRTM_qs_vs_fd_%"]],
                   ".4g"), "",
+              "Load recovery, peaks of the exact-GAF response (N·m): force summation (fs), mode "
+              "displacement (md) and mode acceleration (ma), all retained modes:", "",
+              _md(gust[["L_g_m", "WRBM_fs", "WRBM_md", "WRBM_ma", "WRTM_fs", "WRTM_md",
+                        "WRTM_ma"]], ".4g"), "",
               "## Flutter (`flutter_vg_vf.png`, `flutter_pk.csv`, `flutter_summary.csv`)", "",
               f"M 0.71 fixed (non-matched), rho 0.53 kg/m^3, V = {V[0]:.0f}–{V[-1]:.0f} m/s "
               "(seed §2.5). Flutter speeds by method:", "",
