@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .methods import _split_top, parse_method
+from .methods import expand_tokens, parse_method
 
 __all__ = ["CaseSpec", "CaseUnavailable", "build", "case_hash", "case_info", "expand_cases",
            "REFERENCE_J", "DEFAULT_CASES", "CASE_GROUPS"]
@@ -120,19 +120,8 @@ CASE_GROUPS = ("default", "he1", "compleib", "small", "all")
 
 def expand_cases(items: list[str] | str) -> list[CaseSpec]:
     """Expand case names and groups (comma-separated allowed) into unique specs."""
-    if isinstance(items, str):
-        items = [items]
-    out: list[CaseSpec] = []
-    for item in items:
-        for tok in _split_top(item):
-            names = _group(tok) if tok in CASE_GROUPS else [tok]
-            out.extend(parse_case(n) for n in names)
-    seen, unique = set(), []
-    for c in out:
-        if c.name not in seen:
-            seen.add(c.name)
-            unique.append(c)
-    return unique
+    return expand_tokens(items, groups=lambda t: _group(t) if t in CASE_GROUPS else None,
+                         parse=parse_case, key=lambda c: c.name)
 
 
 def build(spec: CaseSpec):

@@ -139,23 +139,29 @@ def _split_top(text: str) -> list[str]:
     return [s.strip() for s in out if s.strip()]
 
 
-def parse_methods(items: list[str] | str) -> list[MethodSpec]:
-    """Parse a list of labels or group names (comma-separated entries allowed)."""
+def expand_tokens(items: list[str] | str, *, groups, parse, key) -> list:
+    """Comma-separated names and group names -> parsed specs, first occurrence kept.
+
+    ``groups(token)`` gives the names of a group (``None`` if ``token`` is not one),
+    ``parse(name)`` the spec, ``key(spec)`` what makes two specs the same.
+    """
     if isinstance(items, str):
         items = [items]
-    specs: list[MethodSpec] = []
+    seen, unique = set(), []
     for item in items:
         for tok in _split_top(item):
-            if tok in METHOD_GROUPS:
-                specs.extend(parse_method(t) for t in METHOD_GROUPS[tok])
-            else:
-                specs.append(parse_method(tok))
-    seen, unique = set(), []
-    for s in specs:
-        if s.label not in seen:
-            seen.add(s.label)
-            unique.append(s)
+            names = groups(tok)
+            for spec in (parse(n) for n in (names if names is not None else [tok])):
+                if key(spec) not in seen:
+                    seen.add(key(spec))
+                    unique.append(spec)
     return unique
+
+
+def parse_methods(items: list[str] | str) -> list[MethodSpec]:
+    """Parse a list of labels or group names (comma-separated entries allowed)."""
+    return expand_tokens(items, groups=METHOD_GROUPS.get, parse=parse_method,
+                         key=lambda s: s.label)
 
 
 def available() -> list[str]:
