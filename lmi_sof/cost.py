@@ -213,10 +213,8 @@ class CostModel:
             M[i] = (BZ.T @ Pt @ KZ).ravel()
         self.nlyap += k
         Jg = Dg.reshape(k, pr.m * pr.p)  # rows: vec(Δ_i) in G space
-        CSC = pr.C @ pt.S @ pr.C.T
-        H0 = 2.0 * (np.kron(pr.Quu, CSC) + np.kron(pr.B.T @ pt.P @ pr.B, pr.Syy))
         X = Jg @ M.T
-        H = Jg @ H0 @ Jg.T - 2.0 * (X + X.T)
+        H = Jg @ self._psd_part_G(pt) @ Jg.T - 2.0 * (X + X.T)
         if pr.has_dyu:
             H += self._chain_second_order(pt, D)
         pt._hess = 0.5 * (H + H.T)
@@ -263,9 +261,13 @@ class CostModel:
         pr = self.work
         _, Dg = self._directions(pt)
         Jg = Dg.reshape(self.param.size, pr.m * pr.p)
+        return Jg @ self._psd_part_G(pt) @ Jg.T
+
+    def _psd_part_G(self, pt: CostPoint) -> np.ndarray:
+        """``2 (Quu ⊗ CSC' + B'PB ⊗ Syy)`` in the transformed gain (row-major vec)."""
+        pr = self.work
         CSC = pr.C @ pt.S @ pr.C.T
-        H0 = 2.0 * (np.kron(pr.Quu, CSC) + np.kron(pr.B.T @ pt.P @ pr.B, pr.Syy))
-        return Jg @ H0 @ Jg.T
+        return 2.0 * (np.kron(pr.Quu, CSC) + np.kron(pr.B.T @ pt.P @ pr.B, pr.Syy))
 
 
 def cost(problem, G) -> float:

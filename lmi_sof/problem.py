@@ -36,24 +36,12 @@ from .errors import (
     NotStabilizingError,
     ShapeError,
     UnsupportedProblemError,
-    WeightError,
 )
 from .plant import Plant
 
 __all__ = ["SOFProblem", "GainParametrization"]
 
 _FEED_TOL = 1e-9
-
-
-def _blkdiag(*mats: np.ndarray) -> np.ndarray:
-    rows = sum(M.shape[0] for M in mats)
-    cols = sum(M.shape[1] for M in mats)
-    out = np.zeros((rows, cols))
-    i = j = 0
-    for M in mats:
-        out[i:i + M.shape[0], j:j + M.shape[1]] = M
-        i, j = i + M.shape[0], j + M.shape[1]
-    return out
 
 
 @dataclass(frozen=True)
@@ -68,11 +56,14 @@ class GainParametrization:
         Orthonormal basis of the free directions (columns of the identity for a
         plain structure mask).
     shape : (m, p)
+    infinite_reason : str or None
+        Why no admissible gain has a finite cost (``None`` if one has).
     """
 
     g0: np.ndarray
     N: np.ndarray
     shape: tuple[int, int]
+    infinite_reason: str | None = None
 
     @property
     def size(self) -> int:
@@ -134,6 +125,9 @@ class SOFProblem:
     name: str = ""
     plant: Plant | None = None
     meta: dict = field(default_factory=dict)
+    # set by derived problems (shift, weights, regularisation): same admissible gain set
+    _parametrization: GainParametrization | None = field(default=None, repr=False,
+                                                          compare=False)
 
     def __post_init__(self):
         A = as_matrix("A", self.A, (None, None))
@@ -171,6 +165,8 @@ class SOFProblem:
             object.__setattr__(self, key, val)
         if m == 0 or p == 0:
             raise ShapeError("G", (m, p), (m, p), "the gain has no entries (m = 0 or p = 0)")
+        if self._parametrization is not None:
+            self.__dict__["parametrization"] = self._parametrization
         _ = self.parametrization  # fail early on unsupported combinations
 
     # ------------------------------------------------------------- sizes
@@ -254,7 +250,8 @@ class SOFProblem:
                     "supported: the finite-cost condition is linear in the transformed gain, "
                     "not in the physical gain"
                 )
-            U, s, Vt = np.linalg.svd(K, full_matrices=True)
+            # the null space needs all of Vt; U is only needed in full when it is small
+            U, s, Vt = np.linalg.svd(K, full_matrices=K.shape[0] < K.shape[1])
             rank = int(np.sum(s > _FEED_TOL * max(1.0, s[0])))
             g0_free = Vt[:rank].T @ ((U[:, :rank].T @ rhs) / s[:rank])
             basis = Vt[rank:].T
@@ -267,14 +264,12 @@ class SOFProblem:
         g0[free] = g0_free
         N = np.zeros((m * p, basis.shape[1]))
         N[free] = basis
-        object.__setattr__(self, "_infinite_reason", reason)
-        return GainParametrization(g0=g0, N=N, shape=(m, p))
+        return GainParametrization(g0=g0, N=N, shape=(m, p), infinite_reason=reason)
 
     @property
     def infinite_cost_reason(self) -> str | None:
         """Why the cost is infinite for every gain, or ``None`` if a finite cost is possible."""
-        _ = self.parametrization
-        return self._infinite_reason
+        return self.parametrization.infinite_reason
 
     @property
     def n_free(self) -> int:
@@ -324,14 +319,12 @@ class SOFProblem:
         keys = ("A", "B", "C", "B1", "C1", "D11", "D12", "D21", "Dyu", "mask", "setting",
                 "feedthrough", "name", "plant", "meta")
         kw = {k: getattr(self, k) for k in keys}
-        kw.update(changes)
-        new = SOFProblem(**kw)
         if "mask" not in changes:
             # derived problems (shift, weights, regularisation) keep the same admissible gain
-            # set; sharing the basis keeps θ meaning the same gain in both
-            new.__dict__["parametrization"] = self.parametrization
-            object.__setattr__(new, "_infinite_reason", self.infinite_cost_reason)
-        return new
+            # set; sharing the basis keeps θ meaning the same gain in both (and skips the SVD)
+            kw["_parametrization"] = self.parametrization
+        kw.update(changes)
+        return SOFProblem(**kw)
 
     def shifted(self, sigma: float) -> SOFProblem:
         """The problem with ``A - sigma I`` (shift homotopy)."""
@@ -538,14 +531,3 @@ class SOFProblem:
     def __repr__(self) -> str:
         return f"<{self.describe()}>"
 
-
-def _check_weights_definite(problem: SOFProblem) -> None:
-    """Raise if the control weight is singular where a method needs it definite."""
-    lam = np.linalg.eigvalsh(problem.Quu)
-    if lam[0] <= 1e-12 * max(1.0, lam[-1]):
-        raise WeightError(
-            f"the control weight Quu = D12'D12 is singular (smallest eigenvalue {lam[0]:.3g})"
-        )
-
-
-__all__ += ["_blkdiag"]

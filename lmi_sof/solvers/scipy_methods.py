@@ -73,11 +73,8 @@ def _run_scipy(problem, G0, *, method: str, scipy_method: str, tol: float, maxit
         state.update(status=Status.CONVERGED, message="start already stationary")
         theta = theta0
     else:
-        options = {"maxiter": maxiter}
-        if scipy_method == "BFGS":
-            options["gtol"] = 1e-300  # our callback stops; scipy's gtol test is an inf-norm
-        else:
-            options["gtol"] = 1e-300
+        # our callback stops on the common rule; scipy's own gtol test is an inf-norm
+        options = {"maxiter": maxiter, "gtol": 1e-300}
         res = minimize(fun, theta0, jac=True, hess=hess if use_hessian else None,
                        method=scipy_method, callback=callback, options=options)
         theta = res.x
