@@ -127,7 +127,7 @@ def main() -> None:
             "newton_sec", "rel_gap", "plain_rel_gap"]
     md = ["# ILMI scaling vs Newton", "",
           f"Machine: {platform.processor() or platform.machine()}, python "
-          f"{platform.python_version()}, cvxpy {lmi_sof.solvers.ilmi.cp.__version__}, "
+          f"{platform.python_version()}, cvxpy {lmi_sof.solvers.lmi.ilmi.cp.__version__}, "
           f"Clarabel (pinned settings). Seeds per size: {args.seeds}. Plain CCP capped at "
           f"{args.plain_cap} SDPs. Medians over seeds; 'rel_gap' = (J_ilmi - J_newton) / "
           "J_newton with Newton started from the ILMI phase-1 gain G1.", "",

@@ -7,7 +7,7 @@ Case names
 ``AC1``, ``HE1``, ..., any COMPleib name
     :func:`lmi_sof.models.compleib` (REA4 and DIS5 are discrete-time: ``skipped`` rows).
 ``aircraft`` or ``aircraft[key=value,...]``
-    :func:`lmi_sof.models.aircraft` (package ``lmi_sof.models.gra``) with the given
+    :func:`lmi_sof.models.aircraft` (package ``lmi_sof.models.aircraft``) with the given
     keyword arguments, its ``sof_problem()``; reported ``unavailable`` when the model
     cannot be imported or built.
 ``crm`` or ``crm[key=value,...]``
@@ -155,7 +155,7 @@ def build(spec: CaseSpec):
 
 
 def _aircraft_factory():
-    """``lmi_sof.models.aircraft`` (the model lives in the sub-package ``lmi_sof.models.gra``)."""
+    """The regional aircraft, ``lmi_sof.models.aircraft`` (a callable package)."""
     import lmi_sof
 
     return lmi_sof.models.aircraft

@@ -44,7 +44,8 @@ def _load() -> None:
         return
     import importlib
 
-    for mod in ("newton", "classic", "scipy_methods", "ilmi", "ilmi_vk"):
+    for mod in ("descent.newton", "descent.classic", "descent.scipy_methods", "lmi.ilmi",
+                "lmi.ilmi_vk"):
         try:
             importlib.import_module(f"{__name__}.{mod}")
         except ModuleNotFoundError as exc:  # a method module not present in this build

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..cost import CostModel, CostPoint
-from .descent import Direction
+from ...cost import CostModel, CostPoint
+from .loop import Direction
 
 __all__ = ["newton_direction", "anderson_moore_direction"]
 

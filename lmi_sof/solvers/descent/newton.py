@@ -6,14 +6,14 @@ import time
 
 import numpy as np
 
-from ..cost import CostModel
-from ..errors import OptionError
-from ..result import SOFResult, Status, make_result
-from . import register
+from ...cost import CostModel
+from ...errors import OptionError
+from ...result import SOFResult, Status, make_result
+from .. import register
 from .common import start_parameters
 from .continuation import weight_continuation
-from .descent import descent
 from .directions import anderson_moore_direction, newton_direction
+from .loop import descent
 
 __all__ = ["newton"]
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ..result import SOFResult
-from . import register
+from ...result import SOFResult
+from .. import register
 from .directions import anderson_moore_direction
 from .newton import run_descent_method
 

@@ -1,10 +1,10 @@
-"""Rebuild the shipped aircraft data: ``python -m lmi_sof.models.gra.build_data``.
+"""Rebuild the shipped aircraft data: ``python -m lmi_sof.models.aircraft.build_data``.
 
 Steps (seed chapter 2): VLM neutral point -> cg from the static margin of Table 2.4 -> beam
 model tuned to Table 2.2 -> modes -> panelaero DLM (full span, folded) at Mach 0.5, 0.6, 0.71,
 0.8 and 20 reduced frequencies 0..3 -> generalized forces, gust columns per receiving zone and
 load rows -> panel-convergence study (three meshes, M 0.71). Writes
-``lmi_sof/models/gra/data/gra_dlm.npz`` (a few hundred kB). Takes a few minutes on two
+``lmi_sof/models/aircraft/data/gra_dlm.npz`` (a few hundred kB). Takes a few minutes on two
 cores (the DLM dominates); ``--retune`` also re-runs the stiffness least squares.
 """
 

@@ -1,6 +1,6 @@
 """The plain P–K (V–K) alternation, method ``"ilmi-vk"`` (``notes/ilmi.md`` §3c).
 
-Same phases 0 and 1 as :mod:`lmi_sof.solvers.ilmi`; then alternate two SDPs:
+Same phases 0 and 1 as :mod:`lmi_sof.solvers.lmi.ilmi`; then alternate two SDPs:
 
 * **P-step** (``G`` fixed): ``min tr(P W3(G))`` s.t. ``A_cl'P + P A_cl + W1(G) <= -εI``,
   ``P >= εI`` — the certified bound of ``G`` (essentially its Lyapunov cost);
@@ -19,8 +19,8 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 
-from ..result import SOFResult, Status
-from . import register
+from ...result import SOFResult, Status
+from .. import register
 from .certify import DEFAULT_RTOL
 from .ilmi import Context, finish, make_context, start_run
 from .lmi_blocks import SDP, ScaledData, sym
@@ -89,7 +89,7 @@ def ilmi_vk(problem, G0=None, *, max_sdp: int = 300, tol: float = 1e-7, patience
             solver_options: dict | None = None) -> SOFResult:
     """Plain P–K alternation after the ``ilmi`` initialisation (see the module docstring).
 
-    Parameters are those of :func:`lmi_sof.solvers.ilmi.ilmi` (without ``accelerate``);
+    Parameters are those of :func:`lmi_sof.solvers.lmi.ilmi.ilmi` (without ``accelerate``);
     ``max_sdp`` counts both SDPs of an alternation, ``tol``/``patience`` apply to the
     bound after each P-step.
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ShapeError
-from ..result import Status
+from ...errors import ShapeError
+from ...result import Status
 from .continuation import Initialization, find_stabilizing_gain
 
 __all__ = ["start_parameters"]

@@ -50,7 +50,7 @@ def load_data(path: str | None = None) -> ShippedData:
     """
     p = Path(path) if path else DATA_FILE
     if not p.exists():
-        raise MissingDataError(f"{p} not found; run python -m lmi_sof.models.gra.build_data")
+        raise MissingDataError(f"{p} not found; run python -m lmi_sof.models.aircraft.build_data")
     with np.load(p, allow_pickle=False) as z:
         raw = {key: z[key] for key in z.files}
     zones = GustZones(names=tuple(str(s) for s in raw["zone_names"]),
@@ -171,7 +171,7 @@ class AircraftModel:
         DataFrame with ``t``, ``WRBM``, ``WRTM`` (N m, force summation), the sensors, the
         mode-displacement loads ``WRBM_md``, ``WRTM_md``, the control deflections and the
         mode-acceleration loads ``WRBM_ma``, ``WRTM_ma`` (seed §2.7; see
-        :func:`~lmi_sof.models.gra.assemble.mode_acceleration_rows`).
+        :func:`~lmi_sof.models.aircraft.assemble.mode_acceleration_rows`).
 
         Raises
         ------

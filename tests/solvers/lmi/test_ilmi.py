@@ -11,9 +11,9 @@ import pytest
 import lmi_sof
 from lmi_sof.bounds import lqr_solution
 from lmi_sof.result import Status
-from lmi_sof.solvers.certify import certify
-from lmi_sof.solvers.ilmi import RiccatiStep, SVStep
-from lmi_sof.solvers.lmi_blocks import CLARABEL_SETTINGS, scale_problem
+from lmi_sof.solvers.lmi.certify import certify
+from lmi_sof.solvers.lmi.ilmi import RiccatiStep, SVStep
+from lmi_sof.solvers.lmi.lmi_blocks import CLARABEL_SETTINGS, scale_problem
 
 J_HE1_LQ = 13.31145053
 

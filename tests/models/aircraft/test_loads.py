@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from lmi_sof.models.gra import aircraft
-from lmi_sof.models.gra.assemble import mode_acceleration_rows
-from lmi_sof.models.gra.model import PERFORMANCE
+from lmi_sof.models.aircraft import aircraft
+from lmi_sof.models.aircraft.assemble import mode_acceleration_rows
+from lmi_sof.models.aircraft.model import PERFORMANCE
 
 LOADS = ("WRBM", "WRTM")
 

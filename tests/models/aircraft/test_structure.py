@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from lmi_sof.models.gra.build_data import TUNED_MASSES, TUNED_STIFFNESS
-from lmi_sof.models.gra.coupling import structural_outputs
-from lmi_sof.models.gra.model import load_data
-from lmi_sof.models.gra.structure import (
+from lmi_sof.models.aircraft.build_data import TUNED_MASSES, TUNED_STIFFNESS
+from lmi_sof.models.aircraft.coupling import structural_outputs
+from lmi_sof.models.aircraft.model import load_data
+from lmi_sof.models.aircraft.structure import (
     TARGETS_HZ,
     build_beam_model,
     modal_analysis,

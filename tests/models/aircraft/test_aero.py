@@ -7,7 +7,7 @@ import pytest
 from panelaero import DLM
 from scipy.special import hankel2
 
-from lmi_sof.models.gra.aero import (
+from lmi_sof.models.aircraft.aero import (
     aerogrid_from_corners,
     build_mesh,
     mirror_full_span,
@@ -15,7 +15,7 @@ from lmi_sof.models.gra.aero import (
     steady_qjj,
     symmetric_qjj,
 )
-from lmi_sof.models.gra.geometry import Trapezoid
+from lmi_sof.models.aircraft.geometry import Trapezoid
 
 
 def _rect_wing(semispan, chord, nspan, nchord, cosine=True):

@@ -7,9 +7,9 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from ..cost import CostModel
-from ..result import SOFResult, Status, make_result
-from . import register
+from ...cost import CostModel
+from ...result import SOFResult, Status, make_result
+from .. import register
 from .common import start_parameters
 
 __all__ = ["bfgs", "trust_exact"]

@@ -19,13 +19,13 @@ Method ``"ilmi"`` (see ``notes/ilmi.md`` §0, §5):
   again an upper bound tight at ``P = X``.
 
 A Clarabel answer that is not ``optimal`` is retried once with
-:data:`~lmi_sof.solvers.lmi_blocks.CLARABEL_RETRY_SETTINGS` (more static
+:data:`~lmi_sof.solvers.lmi.lmi_blocks.CLARABEL_RETRY_SETTINGS` (more static
 regularisation, no presolve, more iterations; both attempts are history rows and
 count as SDPs). A failed phase-2 step keeps the best certified point and
 re-linearises there with a larger inflation; ``solver_error`` only after
 ``MAX_PHASE2_FAILURES`` failures in a row.
 
-Every SDP answer is re-checked in numpy (:mod:`lmi_sof.solvers.certify`); a
+Every SDP answer is re-checked in numpy (:mod:`lmi_sof.solvers.lmi.certify`); a
 failed check ends the run with status ``uncertified`` and the size of the
 violation. Structure masks are linear constraints on ``G`` (the gain is an affine
 function of its free parameters); with ``Dyu != 0`` the LMIs are in the
@@ -42,11 +42,11 @@ import cvxpy as cp
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
-from ..bounds import lqr_solution
-from ..cost import CostModel, cost
-from ..errors import OptionError, ShapeError
-from ..result import SOFResult, Status, make_result
-from . import register
+from ...bounds import lqr_solution
+from ...cost import CostModel, cost
+from ...errors import OptionError, ShapeError
+from ...result import SOFResult, Status, make_result
+from .. import register
 from .certify import DEFAULT_RTOL, Certificate, certify
 from .lmi_blocks import (
     CLARABEL_RETRY_SETTINGS,
@@ -734,7 +734,7 @@ def ilmi(problem, G0=None, *, max_sdp: int = 300, tol: float = 1e-7, patience: i
     cao_max_outer : int
         Outer iterations (linearisation updates) of the α-ILMI.
     scaling : bool
-        State/input/output/weight scaling (see :mod:`lmi_sof.solvers.lmi_blocks`).
+        State/input/output/weight scaling (see :mod:`lmi_sof.solvers.lmi.lmi_blocks`).
     cert_rtol : float
         Relative tolerance of the certificate check ``J(G) <= bound (1 + cert_rtol)``.
     accelerate : bool

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..cost import CostModel, CostPoint
-from ..result import Status
+from ...cost import CostModel, CostPoint
+from ...result import Status
 
 __all__ = ["DescentOutcome", "descent"]
 

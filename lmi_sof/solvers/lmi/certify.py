@@ -19,8 +19,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..cost import cost
-from ..errors import NotStabilizingError
+from ...cost import cost
+from ...errors import NotStabilizingError
 
 __all__ = ["Certificate", "certify", "DEFAULT_RTOL"]
 

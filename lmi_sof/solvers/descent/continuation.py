@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..cost import CostModel
-from ..result import Status
-from .descent import descent
+from ...cost import CostModel
+from ...result import Status
 from .directions import anderson_moore_direction, newton_direction
+from .loop import descent
 
 __all__ = ["Initialization", "find_stabilizing_gain", "weight_continuation"]
 

@@ -7,8 +7,8 @@ Regression for the branch swap of the HT mode e3 onto the in-plane mode e4 (p-k 
 import numpy as np
 import pytest
 
-from lmi_sof.models.gra import aircraft
-from lmi_sof.models.gra.flutter import (
+from lmi_sof.models.aircraft import aircraft
+from lmi_sof.models.aircraft.flutter import (
     pk_flutter,
     pk_matched_roots,
     state_space_flutter_speed,

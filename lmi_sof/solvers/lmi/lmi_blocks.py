@@ -29,7 +29,7 @@ import cvxpy as cp
 import numpy as np
 from scipy.linalg import matrix_balance, solve_continuous_lyapunov
 
-from ..errors import OptionError, UnsupportedProblemError
+from ...errors import OptionError, UnsupportedProblemError
 
 __all__ = [
     "CLARABEL_SETTINGS",

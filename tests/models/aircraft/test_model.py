@@ -5,14 +5,14 @@ import time
 import numpy as np
 import pytest
 
-from lmi_sof.models.gra import (
+from lmi_sof.models.aircraft import (
     GustParameterError,
     MachOutOfRangeError,
     aircraft,
 )
-from lmi_sof.models.gra.gust import one_minus_cosine, von_karman_filter, von_karman_psd
-from lmi_sof.models.gra.model import MEASUREMENTS, load_data
-from lmi_sof.models.gra.rfa import default_lags, fit_roger
+from lmi_sof.models.aircraft.gust import one_minus_cosine, von_karman_filter, von_karman_psd
+from lmi_sof.models.aircraft.model import MEASUREMENTS, load_data
+from lmi_sof.models.aircraft.rfa import default_lags, fit_roger
 from lmi_sof.plant import Plant
 
 

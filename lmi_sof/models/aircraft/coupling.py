@@ -150,7 +150,7 @@ class GAFSet:
         if abs(self.mach[i] - mach) > 1e-6:
             raise MachOutOfRangeError(
                 f"Mach {mach} is not in the computed set {list(np.round(self.mach, 3))}; "
-                "rebuild the DLM data with python -m lmi_sof.models.gra.build_data")
+                "rebuild the DLM data with python -m lmi_sof.models.aircraft.build_data")
         return i
 
 
