@@ -5,7 +5,7 @@ from __future__ import annotations
 from ...result import SOFResult
 from .. import register
 from .directions import anderson_moore_direction
-from .newton import run_descent_method
+from .driver import run_descent_method
 
 __all__ = ["anderson_moore", "levine_athans"]
 
