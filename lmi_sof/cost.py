@@ -22,18 +22,17 @@ second-order chain rule) when ``Dyu != 0``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from scipy.linalg import matrix_balance
 
 from .errors import NotStabilizingError
-from .lyapunov import SchurLyapunov
+from .lyapunov import closed_loop_factorization
 
 __all__ = ["CostModel", "CostPoint", "cost", "gradient", "hessian"]
 
+_SQRT_EPS = float(np.sqrt(np.finfo(float).eps))
 
-@dataclass
+
 class CostPoint:
     """Everything known about the cost at one gain.
 
@@ -44,21 +43,78 @@ class CostPoint:
     stable : bool
         Closed loop Hurwitz (and well posed); ``J = inf`` otherwise.
     J : float
+        ``tr(P W3) >= 0``.
     abscissa : float
         Spectral abscissa of ``A_cl`` (``inf`` when the loop is ill posed).
+    lyap : SchurLyapunov or EigenLyapunov or None
+        The factorisation of ``A_cl`` every solve at this point reuses.
+    P, S : ndarray
+        Cost and covariance Lyapunov solutions (work coordinates), formed on first
+        use: a line-search trial needs only ``J``, which takes one solve (Schur
+        path) or no dense ``n x n`` solution at all (eigen path).
     """
 
-    G_hat: np.ndarray
-    G: np.ndarray | None
-    stable: bool
-    J: float
-    abscissa: float
-    lyap: SchurLyapunov | None = None
-    P: np.ndarray | None = None
-    S: np.ndarray | None = None
-    _grad_G: np.ndarray | None = None
-    _grad: np.ndarray | None = None
-    _hess: np.ndarray | None = None
+    def __init__(self, G_hat, G, stable, J, abscissa, lyap=None, *, W1=None, W3=None,
+                 F1=None, F3=None, P=None, Ye=None):
+        self.G_hat, self.G, self.stable, self.J, self.abscissa = G_hat, G, stable, J, abscissa
+        self.lyap = lyap
+        self._W1, self._W3, self._F1, self._F3 = W1, W3, F1, F3
+        self._P, self._S = P, None
+        self._Ye, self._Ze = Ye, None  # eigen-coordinate P and S (eigen path only)
+        self._grad_G = self._grad = self._hess = None
+        self._pieces = None
+
+    @property
+    def eigen(self) -> bool:
+        """Whether the solves at this point use eigen coordinates."""
+        return self.lyap is not None and self.lyap.kind == "eigen"
+
+    @property
+    def P(self) -> np.ndarray | None:
+        if self._P is None and self.stable:
+            if self.eigen:
+                W = self.lyap.W
+                self._P = _sym((W.conj().T @ self._Ye @ W).real)
+            else:
+                self._P = self.lyap.solve_observability(self._W1)
+        return self._P
+
+    @property
+    def S(self) -> np.ndarray | None:
+        if self._S is None and self.stable:
+            if self.eigen:
+                V = self.lyap.V
+                self._S = _sym((V @ self.Ze @ V.conj().T).real)
+            else:
+                self._S = self.lyap.solve_controllability(self._W3)
+        return self._S
+
+    @property
+    def Ze(self) -> np.ndarray:
+        """Eigen-coordinate ``S`` (``S = V Ze V^H``)."""
+        if self._Ze is None:
+            WF = self.lyap.W @ self._F3
+            self._Ze = self.lyap.controllability_eig(WF @ WF.conj().T)
+        return self._Ze
+
+    # thin products, O(n^2) per column on the eigen path
+    def BtP(self, B: np.ndarray) -> np.ndarray:
+        """``B' P`` (m x n)."""
+        if self.eigen and self._P is None:
+            W = self.lyap.W
+            return ((W @ B).conj().T @ self._Ye @ W).real
+        return B.T @ self.P
+
+    def SCt(self, C: np.ndarray) -> np.ndarray:
+        """``S C'`` (n x p)."""
+        if self.eigen and self._S is None:
+            V = self.lyap.V
+            return (V @ (self.Ze @ (C @ V).conj().T)).real
+        return self.S @ C.T
+
+
+def _sym(X: np.ndarray) -> np.ndarray:
+    return 0.5 * (X + X.T)
 
 
 class CostModel:
@@ -71,11 +127,23 @@ class CostModel:
     The solves run on a diagonally balanced copy ``work`` of the problem
     (``x = diag(state_scaling) x~``); ``CostPoint.P`` and ``.S`` are in those
     coordinates (``P = T^-1 P~ T^-1``, ``S = T S~ T`` with ``T = diag(state_scaling)``).
+
+    Parameters
+    ----------
+    problem : SOFProblem
+    balance : bool
+        Diagonal balancing of badly scaled models (see above).
+    path : {"auto", "eigen", "schur"}
+        How ``A_cl`` is factorised at each point
+        (:func:`~lmi_sof.lyapunov.closed_loop_factorization`): ``"auto"`` uses eigen
+        coordinates when ``n >= 30`` and the eigenvector matrix has
+        ``κ2(V) <= 1e3``, the real Schur form otherwise.
     """
 
-    def __init__(self, problem, *, balance: bool = True):
+    def __init__(self, problem, *, balance: bool = True, path: str = "auto"):
         self.problem = problem
         self.param = problem.parametrization
+        self.path = path
         # J and its derivatives in G are invariant under a state similarity; a diagonal
         # (power-of-2, hence exact) balancing of A keeps P and S well conditioned on
         # aeroelastic models whose states differ by many orders of magnitude
@@ -127,29 +195,53 @@ class CostModel:
         Acl = A - B @ G @ C
         if not np.all(np.isfinite(Acl)):
             return CostPoint(G_hat, G, False, np.inf, np.inf)
-        lyap = SchurLyapunov(Acl)
+        lyap = closed_loop_factorization(Acl, path=self.path)
         if not lyap.is_stable:
             return CostPoint(G_hat, G, False, np.inf, lyap.abscissa, lyap)
-        BG = B @ G
-        QxuGC = pr.Qxu @ G @ C
-        W1 = pr.Qxx - QxuGC - QxuGC.T + C.T @ G.T @ pr.Quu @ G @ C
-        BGSyx = BG @ pr.Syx
-        W3 = pr.Sxx - BGSyx - BGSyx.T + BG @ pr.Syy @ BG.T
-        P = lyap.solve_observability(W1)
-        S = lyap.solve_controllability(W3)
-        self.nlyap += 2
-        J = float(np.sum(P * W3))
-        if not np.isfinite(J):
+        # W1 = F1'F1 and W3 = F3 F3' exactly (completion of the squares of the weights)
+        F1 = pr.C1 - pr.D12 @ G @ C           # closed-loop performance output map
+        F3 = pr.B1 - B @ G @ pr.D21           # closed-loop disturbance input map
+        self.nlyap += 1
+        if lyap.kind == "eigen":
+            FV = F1 @ lyap.V
+            Ye = lyap.observability_eig(FV.conj().T @ FV)
+            WF = lyap.W @ F3
+            # J = tr(P W3) = tr((W F3)^H Ye (W F3))
+            terms = np.conj(WF) * (Ye @ WF)
+            J_raw = float(np.sum(terms).real)
+            J_abs = float(np.sum(np.abs(terms)))
+            pt = CostPoint(G_hat, G, True, 0.0, lyap.abscissa, lyap, F1=F1, F3=F3, Ye=Ye)
+        else:
+            W1, W3 = F1.T @ F1, F3 @ F3.T
+            P = lyap.solve_observability(W1)
+            terms = P * W3
+            J_raw = float(np.sum(terms))
+            J_abs = float(np.sum(np.abs(terms)))
+            pt = CostPoint(G_hat, G, True, 0.0, lyap.abscissa, lyap, W1=W1, W3=W3, F1=F1,
+                           F3=F3, P=P)
+        # J = ||T_zw||_2^2 >= 0 exactly. A negative J_raw within sqrt(eps) of the scale
+        # J_abs of the summed terms is rounding (seen where J* = 0, COMPleib AC1) and is
+        # clamped to 0; a larger negative value means the solve itself is meaningless (a
+        # loop numerically on the stability boundary): that point counts as not stabilising
+        if not np.isfinite(J_raw) or J_raw < -_SQRT_EPS * J_abs:
             return CostPoint(G_hat, G, False, np.inf, lyap.abscissa, lyap)
-        return CostPoint(G_hat, G, True, J, lyap.abscissa, lyap, P, S)
+        pt.J = max(J_raw, 0.0)
+        return pt
 
     # -------------------------------------------------------- pieces
     def _EFK(self, pt: CostPoint):
-        pr = self.work
-        E = pr.Quu @ pt.G @ pr.C - pr.Qxu.T - pr.B.T @ pt.P
-        F = pr.B @ pt.G @ pr.Syy - pr.Syx.T
-        K = pt.S @ pr.C.T - F
-        return E, F, K
+        """``E = Quu G C - Qxu' - B'P``, ``F = B G Syy - Syx'``, ``K = S C' - F`` (cached)."""
+        if pt._pieces is None:
+            pr = self.work
+            if pt._S is None and pt._Ze is None:
+                self.nlyap += 1  # the covariance solve, first needed here
+            BtP = pt.BtP(pr.B)
+            SCt = pt.SCt(pr.C)
+            E = pr.Quu @ pt.G @ pr.C - pr.Qxu.T - BtP
+            F = pr.B @ pt.G @ pr.Syy - pr.Syx.T
+            K = SCt - F
+            pt._pieces = (E, F, K, BtP, SCt)
+        return pt._pieces[:3]
 
     def _chain(self, pt: CostPoint):
         """``T`` and ``U`` of ``dG = T dĜ U`` (identity when ``Dyu = 0``)."""
@@ -174,9 +266,9 @@ class CostModel:
         if not pt.stable:
             return np.full(self.work.gain_shape, np.nan)
         if pt._grad_G is None:
-            pr = self.work
             E, F, _ = self._EFK(pt)
-            pt._grad_G = 2.0 * (E @ pt.S @ pr.C.T + pr.B.T @ pt.P @ F)
+            _, _, _, BtP, SCt = pt._pieces
+            pt._grad_G = 2.0 * (E @ SCt + BtP @ F)
         return pt._grad_G
 
     def grad_physical(self, pt: CostPoint) -> np.ndarray:
@@ -204,13 +296,24 @@ class CostModel:
         lyap = pt.lyap
         E, F, K = self._EFK(pt)
         D, Dg = self._directions(pt)
-        CZ, EZ = pr.C @ lyap.Z, E @ lyap.Z
-        BZ, KZ = lyap.Z.T @ pr.B, lyap.Z.T @ K
         M = np.empty((k, pr.m * pr.p))
-        for i in range(k):
-            R1 = CZ.T @ Dg[i].T @ EZ  # Z'(C'Δ'E)Z, rank <= min(m, p)
-            Pt = lyap.solve_observability_schur(R1 + R1.T)
-            M[i] = (BZ.T @ Pt @ KZ).ravel()
+        if pt.eigen:
+            # P_Δ = W^H Y W with Y = -(T + T^H) / Lo and T = (CV)^H Δ' (EV): each column is
+            # O(n^2 min(m, p)) to form and O(n^2 p) to apply to B and K
+            V, W = lyap.V, lyap.W
+            CVh, EV = (pr.C @ V).conj().T, E @ V
+            WBh, WK = (W @ pr.B).conj().T, W @ K
+            for i in range(k):
+                T = CVh @ (Dg[i].T @ EV)
+                Y = lyap.observability_eig(T + T.conj().T)
+                M[i] = (WBh @ (Y @ WK)).real.ravel()
+        else:
+            CZ, EZ = pr.C @ lyap.Z, E @ lyap.Z
+            BZ, KZ = lyap.Z.T @ pr.B, lyap.Z.T @ K
+            for i in range(k):
+                R1 = CZ.T @ Dg[i].T @ EZ  # Z'(C'Δ'E)Z, rank <= min(m, p)
+                Pt = lyap.solve_observability_schur(R1 + R1.T)
+                M[i] = (BZ.T @ Pt @ KZ).ravel()
         self.nlyap += k
         Jg = Dg.reshape(k, pr.m * pr.p)  # rows: vec(Δ_i) in G space
         X = Jg @ M.T
@@ -240,13 +343,25 @@ class CostModel:
         T, U = self._chain(pt)
         Dl = Dh if T is None else T @ Dh @ U
         lyap = pt.lyap
-        R1 = pr.C.T @ Dl.T @ E
-        Pd = lyap.solve_observability(R1 + R1.T)
-        R2 = pr.B @ Dl @ (F.T - pr.C @ pt.S)
-        Sd = lyap.solve_controllability(R2 + R2.T)
+        _, _, _, BtP, SCt = pt._pieces
+        if pt.eigen:
+            # B'P_Δ and S_Δ C' from eigen-coordinate solves, no dense n x n solution
+            V, W = lyap.V, lyap.W
+            CV, EV, WB, WK = pr.C @ V, E @ V, W @ pr.B, W @ K
+            T1 = CV.conj().T @ (Dl.T @ EV)
+            Yd = lyap.observability_eig(T1 + T1.conj().T)
+            BtPd = ((WB.conj().T @ Yd) @ W).real
+            T2 = -(WB @ Dl) @ WK.conj().T  # W (B Δ (F' - C S)) W^H
+            Zd = lyap.controllability_eig(T2 + T2.conj().T)
+            SdCt = (V @ (Zd @ CV.conj().T)).real
+        else:
+            R1 = pr.C.T @ Dl.T @ E
+            BtPd = pr.B.T @ lyap.solve_observability(R1 + R1.T)
+            R2 = pr.B @ Dl @ (F.T - SCt.T)
+            SdCt = lyap.solve_controllability(R2 + R2.T) @ pr.C.T
         self.nlyap += 2
-        Hd = 2.0 * ((pr.Quu @ Dl @ pr.C - pr.B.T @ Pd) @ pt.S @ pr.C.T
-                    + E @ Sd @ pr.C.T + pr.B.T @ Pd @ F + pr.B.T @ pt.P @ pr.B @ Dl @ pr.Syy)
+        Hd = 2.0 * ((pr.Quu @ Dl @ pr.C - BtPd) @ SCt
+                    + E @ SdCt + BtPd @ F + BtP @ pr.B @ Dl @ pr.Syy)
         if T is not None:
             Gt = T.T @ self.grad_G(pt) @ U.T
             TD = T.T @ pr.Dyu.T
@@ -266,8 +381,10 @@ class CostModel:
     def _psd_part_G(self, pt: CostPoint) -> np.ndarray:
         """``2 (Quu ⊗ CSC' + B'PB ⊗ Syy)`` in the transformed gain (row-major vec)."""
         pr = self.work
-        CSC = pr.C @ pt.S @ pr.C.T
-        return 2.0 * (np.kron(pr.Quu, CSC) + np.kron(pr.B.T @ pt.P @ pr.B, pr.Syy))
+        self._EFK(pt)
+        _, _, _, BtP, SCt = pt._pieces
+        CSC = pr.C @ SCt
+        return 2.0 * (np.kron(pr.Quu, 0.5 * (CSC + CSC.T)) + np.kron(BtP @ pr.B, pr.Syy))
 
 
 def cost(problem, G) -> float:

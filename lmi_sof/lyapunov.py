@@ -1,18 +1,38 @@
-"""Many Lyapunov solves from one real Schur form of the closed-loop matrix.
+"""Many Lyapunov solves from one factorisation of the closed-loop matrix.
 
 ``scipy.linalg.solve_continuous_lyapunov`` refactorises its matrix on every call;
-a Newton iteration needs ``2 + k`` solves with the same ``A_cl``, so the Schur
-form ``A_cl = Z T Z'`` is computed once and each solve is one LAPACK ``trsyl``
-on the quasi-triangular ``T`` (Bartels-Stewart).
+a Newton iteration needs ``2 + k`` solves with the same ``A_cl``, so ``A_cl`` is
+factorised once per iterate, in one of two ways:
+
+* :class:`SchurLyapunov`: the real Schur form ``A_cl = Z T Z'``; each solve is one
+  LAPACK ``trsyl`` on the quasi-triangular ``T`` (Bartels-Stewart). Backward stable
+  for any matrix, but ``trsyl`` is level-2 BLAS: at ``n = 1000`` one solve costs
+  almost as much as the Schur decomposition itself.
+* :class:`EigenLyapunov`: the eigendecomposition ``A_cl = V Λ V^{-1}``; a solve is
+  a congruence by ``V`` (or ``V^{-1}``) and an elementwise division by
+  ``λ_i + conj(λ_j)``, and with a low-rank right-hand side (the cost weights, the
+  Hessian directions) everything is ``O(n^2)`` per rank. Its rounding error is
+  amplified by ``κ(V)^2`` relative to the Schur path, so it is only used when the
+  eigenvector matrix is well conditioned (:func:`closed_loop_factorization`).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import schur
+from scipy.linalg import eig, schur
 from scipy.linalg.lapack import dtrsyl
 
-__all__ = ["SchurLyapunov"]
+__all__ = ["SchurLyapunov", "EigenLyapunov", "closed_loop_factorization",
+           "EIGEN_MAX_COND", "EIGEN_MIN_N"]
+
+# κ2(V) above which the eigen path is refused. Its solves carry a relative error of about
+# eps * κ(V)^2 beyond the Schur path's (one congruence by V, one by V^{-1}); 1e3 keeps
+# that below ~2e-10, two orders under the 1e-8 relative gradient tolerance of the
+# descent methods. A Jordan-like (defective or nearly so) closed loop has κ(V) of
+# 1e7 and more and always takes the Schur path.
+EIGEN_MAX_COND = 1e3
+# below this size both paths cost microseconds; the backward-stable Schur path is kept
+EIGEN_MIN_N = 30
 
 
 class SchurLyapunov:
@@ -32,6 +52,8 @@ class SchurLyapunov:
     nsolve : int
         Number of triangular solves done so far.
     """
+
+    kind = "schur"
 
     def __init__(self, A: np.ndarray):
         self.T, self.Z = schur(np.asarray(A, dtype=float), output="real")
@@ -80,3 +102,126 @@ class SchurLyapunov:
         """``A S + S A' + W = 0``."""
         X = self.from_schur(self.solve_controllability_schur(self.to_schur(W)))
         return 0.5 * (X + X.T)
+
+
+def _spectral_norm(M: np.ndarray, iterations: int = 30) -> float:
+    """``||M||_2`` by power iteration on ``M^H M`` (a lower bound, tight within a few %)."""
+    x = np.cos(np.arange(M.shape[1]) + 1.0)  # deterministic, not orthogonal to anything special
+    x = x / np.linalg.norm(x)
+    s = 0.0
+    for _ in range(iterations):
+        y = M.conj().T @ (M @ x)
+        s_new = float(np.sqrt(np.linalg.norm(y)))
+        nrm = np.linalg.norm(y)
+        if nrm == 0.0:
+            return 0.0
+        x = y / nrm
+        if abs(s_new - s) <= 1e-3 * s_new:
+            return s_new
+        s = s_new
+    return s
+
+
+class EigenLyapunov:
+    """Eigendecomposition ``A = V Λ W`` (``W = V^{-1}``) and the Lyapunov solves it enables.
+
+    With ``Lo[a, b] = conj(λ_a) + λ_b``:
+
+    * ``A' X + X A + Q = 0``  <=>  ``X = W^H Y W``, ``Y = -(V^H Q V) / Lo``;
+    * ``A X + X A' + Q = 0``  <=>  ``X = V Y V^H``, ``Y = -(W Q W^H) / conj(Lo)``.
+
+    With ``Q = F^H F`` (``F`` thin) the transformed right-hand side is
+    ``(F V)^H (F V)``: ``O(n^2)`` per row of ``F``. The eigen-coordinate solutions are
+    exposed (:meth:`observability_eig`, :meth:`controllability_eig`) so that callers
+    can apply them to thin matrices without forming the dense ``n x n`` solution.
+
+    Attributes
+    ----------
+    lam : (n,) complex ndarray
+    V, W : (n, n) complex ndarray
+        Unit-norm eigenvectors and their inverse.
+    cond : float
+        ``||V||_2 ||W||_2`` (power-iteration estimates).
+    abscissa : float
+    nsolve : int
+    """
+
+    kind = "eigen"
+
+    def __init__(self, A: np.ndarray, *, lam=None, V=None):
+        A = np.asarray(A, dtype=float)
+        if lam is None:
+            lam, V = eig(A, check_finite=False)
+        self.lam, self.V = lam, V
+        self.abscissa = float(np.max(lam.real))
+        try:
+            self.W = np.linalg.inv(V)
+            self.cond = _spectral_norm(V) * _spectral_norm(self.W)
+        except np.linalg.LinAlgError:  # exactly defective
+            self.W, self.cond = None, np.inf
+        self.Lo = np.conj(lam)[:, None] + lam[None, :]
+        self.nsolve = 0
+
+    @property
+    def is_stable(self) -> bool:
+        """Whether ``A`` is Hurwitz."""
+        return self.abscissa < 0.0
+
+    # eigen-coordinate solutions
+    def observability_eig(self, Qe: np.ndarray) -> np.ndarray:
+        """``Y`` of ``A'X + XA + Q = 0`` from ``Qe = V^H Q V``."""
+        self.nsolve += 1
+        return -Qe / self.Lo
+
+    def controllability_eig(self, We: np.ndarray) -> np.ndarray:
+        """``Y`` of ``AX + XA' + W = 0`` from ``We = W W W^H`` (``W`` the inverse of ``V``)."""
+        self.nsolve += 1
+        return -We / np.conj(self.Lo)
+
+    def solve_observability(self, Q: np.ndarray) -> np.ndarray:
+        """``A' P + P A + Q = 0`` (dense)."""
+        V, W = self.V, self.W
+        Y = self.observability_eig(V.conj().T @ Q @ V)
+        X = (W.conj().T @ Y @ W).real
+        return 0.5 * (X + X.T)
+
+    def solve_controllability(self, Q: np.ndarray) -> np.ndarray:
+        """``A S + S A' + Q = 0`` (dense)."""
+        V, W = self.V, self.W
+        Y = self.controllability_eig(W @ Q @ W.conj().T)
+        X = (V @ Y @ V.conj().T).real
+        return 0.5 * (X + X.T)
+
+
+def closed_loop_factorization(A: np.ndarray, *, path: str = "auto",
+                              max_cond: float = EIGEN_MAX_COND, min_n: int = EIGEN_MIN_N):
+    """The factorisation used for every Lyapunov solve at one closed-loop matrix.
+
+    Parameters
+    ----------
+    A : (n, n) ndarray
+    path : {"auto", "eigen", "schur"}
+        ``"auto"``: the eigen path when ``n >= min_n`` and ``κ2(V) <= max_cond``,
+        the Schur path otherwise. ``"eigen"`` still falls back to Schur when
+        ``κ2(V) > max_cond`` (never returns an inaccurate factorisation).
+    max_cond : float
+        Largest accepted ``κ2(V)`` (see ``EIGEN_MAX_COND``).
+    min_n : int
+        Smallest ``n`` for which ``"auto"`` tries the eigen path.
+
+    Returns
+    -------
+    SchurLyapunov or EigenLyapunov
+    """
+    if path not in ("auto", "eigen", "schur"):
+        raise ValueError(f"path must be 'auto', 'eigen' or 'schur', got {path!r}")
+    A = np.asarray(A, dtype=float)
+    if path == "schur" or (path == "auto" and A.shape[0] < min_n):
+        return SchurLyapunov(A)
+    ev = EigenLyapunov(A)
+    if not ev.is_stable:
+        # unstable: no solve will be done, the abscissa is all that is needed
+        return ev
+    if ev.cond <= max_cond:
+        return ev
+    return SchurLyapunov(A)

@@ -97,6 +97,62 @@ def test_one_schur_per_point_and_k_solves_for_the_hessian():
     model = CostModel(prob)
     G = lmi_sof.solve(prob, "newton", maxiter=0).G
     pt = model.point(G)
+    assert pt.lyap.nsolve == 1  # J needs only the cost solve
+    model.grad(pt)
+    assert pt.lyap.nsolve == 2  # the gradient adds the covariance solve
     before = pt.lyap.nsolve
     model.hess(pt)
     assert pt.lyap.nsolve - before == prob.n_free
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("case", ["plain", "dyu", "mask-deterministic"])
+def test_eigen_and_schur_paths_agree(case, seed):
+    prob = random_plant_problem(seed, n=9, **CASES[case])
+    theta = 0.05 * np.random.default_rng(seed).standard_normal(prob.n_free)
+    eig_model, schur_model = CostModel(prob, path="eigen"), CostModel(prob, path="schur")
+    pe, ps = eig_model.point_theta(theta), schur_model.point_theta(theta)
+    assert pe.eigen and not ps.eigen
+    assert pe.J == pytest.approx(ps.J, rel=1e-8)
+    for a, b in [(eig_model.grad(pe), schur_model.grad(ps)),
+                 (eig_model.hess(pe), schur_model.hess(ps)),
+                 (eig_model.gauss_newton_part(pe), schur_model.gauss_newton_part(ps))]:
+        assert np.linalg.norm(a - b) <= 1e-8 * np.linalg.norm(b)
+    v = np.random.default_rng(seed + 3).standard_normal(prob.n_free)
+    hv_e, hv_s = eig_model.hessp(pe, v), schur_model.hessp(ps, v)
+    assert np.linalg.norm(hv_e - hv_s) <= 1e-8 * np.linalg.norm(hv_s)
+    np.testing.assert_allclose(pe.P, ps.P, rtol=0, atol=1e-9 * np.abs(ps.P).max())
+    np.testing.assert_allclose(pe.S, ps.S, rtol=0, atol=1e-9 * np.abs(ps.S).max())
+
+
+def test_auto_path_uses_eigen_coordinates_on_a_large_normal_loop():
+    prob = lmi_sof.models.random_problem(40, 2, 3, seed=0)
+    model = CostModel(prob)
+    pt = model.point(prob.meta["G_stab"])
+    assert pt.eigen and pt.lyap.cond <= 1e3
+    ref = CostModel(prob, path="schur").point(prob.meta["G_stab"])
+    assert pt.J == pytest.approx(ref.J, rel=1e-9)
+
+
+def test_non_normal_loop_falls_back_to_schur():
+    # a Jordan-like block: eigenvalues -1 (times 8) split only by a 1e-12 perturbation,
+    # eigenvectors nearly parallel, kappa(V) astronomically large
+    n = 8
+    A = -np.eye(n) + np.diag(np.ones(n - 1), 1)
+    A[-1, 0] = 1e-12
+    prob = lmi_sof.SOFProblem.lq(A, np.eye(n)[:, :1], np.eye(n)[:1], np.eye(n), np.eye(1),
+                                 np.eye(n))
+    model = CostModel(prob, path="eigen")
+    pt = model.point(np.zeros((1, 1)))
+    assert pt.stable and pt.lyap.kind == "schur"
+    from lmi_sof.lyapunov import EigenLyapunov
+    assert EigenLyapunov(A).cond > 1e3
+    from scipy.linalg import solve_continuous_lyapunov
+    P = solve_continuous_lyapunov(A.T, -np.eye(n))
+    assert pt.J == pytest.approx(np.trace(P), rel=1e-10)
+
+
+def test_cost_is_never_negative_where_the_optimum_is_zero():
+    prob = lmi_sof.models.compleib("AC1")
+    res = lmi_sof.solve(prob, "newton")
+    assert res.J >= 0.0 and lmi_sof.cost(prob, res.G) >= 0.0
