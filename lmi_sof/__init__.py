@@ -10,20 +10,32 @@ Public API::
     res.G, res.J, res.status, res.success, res.nit, res.history
     lmi_sof.cost(prob, G)                                 # +inf if not stabilising
     lmi_sof.bounds(prob)                                  # LQR and LQG lower bounds
+    lmi_sof.method_info()                                 # the methods, options, capabilities
+    lmi_sof.set_threads(1)                                # BLAS threads used inside (default 1)
 """
 
 from __future__ import annotations
 
 from . import errors, models
 from .bounds import Bounds, bounds
-from .cost import CostModel, cost, gradient, hessian
+from .cost import CostModel
+from .cost import cost as _cost
+from .cost import gradient as _gradient
+from .cost import hessian as _hessian
 from .plant import Plant
 from .problem import SOFProblem
 from .result import SOFResult, Status
-from .solvers import available_methods, solve
+from .solvers import available_methods, method_info, solve
+from .threads import get_threads, limit_blas_threads, set_threads
+
+# the public evaluations run with BLAS limited like solve (see lmi_sof.threads)
+cost = limit_blas_threads(_cost)
+gradient = limit_blas_threads(_gradient)
+hessian = limit_blas_threads(_hessian)
 
 __version__ = "0.1.0"
 
 __all__ = ["SOFProblem", "Plant", "solve", "cost", "gradient", "hessian", "bounds", "Bounds",
-           "SOFResult", "Status", "CostModel", "available_methods", "models", "errors",
+           "SOFResult", "Status", "CostModel", "available_methods", "method_info",
+           "set_threads", "get_threads", "models", "errors",
            "__version__"]

@@ -17,6 +17,8 @@ __all__ = [
     "UnsupportedProblemError",
     "UnknownMethodError",
     "OptionError",
+    "PartitionError",
+    "InputTypeError",
 ]
 
 
@@ -59,8 +61,38 @@ class UnsupportedProblemError(LmiSofError, NotImplementedError):
     """The combination of options asked for is not supported by this method."""
 
 
-class OptionError(LmiSofError, ValueError):
-    """A method option has an invalid value (the message names the option)."""
+class OptionError(LmiSofError, ValueError, TypeError):
+    """A method option or keyword argument is unknown or has an invalid value.
+
+    Subclasses both ``ValueError`` (bad value) and ``TypeError`` (unknown keyword,
+    wrong type), so code written against either built-in keeps working.
+
+    Attributes
+    ----------
+    option : str
+        The option / keyword concerned.
+    expected : str
+        What was expected (a type, a range, the accepted choices or names).
+    found : object
+        What was given.
+    """
+
+    def __init__(self, option: str, expected: str = "", found=None, *, context: str = ""):
+        self.option, self.expected, self.found = option, expected, found
+        where = f"{context}: " if context else ""
+        if expected:
+            msg = f"{where}option {option!r} must be {expected}, found {found!r}"
+        else:  # free-form message (kept for callers that pass one string)
+            msg = f"{where}{option}"
+        super().__init__(msg)
+
+
+class PartitionError(LmiSofError, ValueError, IndexError):
+    """An input/output index partition is out of range, negative or overlapping."""
+
+
+class InputTypeError(LmiSofError, TypeError):
+    """An argument has the wrong type (e.g. a transfer function where a state space is needed)."""
 
 
 class UnknownMethodError(LmiSofError, KeyError):

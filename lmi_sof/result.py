@@ -79,8 +79,15 @@ class SOFResult(OptimizeResult):
         Certified upper bound on ``J`` (LMI methods).
     G0 : ndarray or None
         The start actually used.
+    marginal : bool
+        The returned closed loop is stable but has no stability margin worth the name
+        (spectral abscissa within ``sqrt(eps)`` of the spectral radius from 0, see
+        :mod:`lmi_sof.stability`); the message says so too.
+    abscissa : float
+        Spectral abscissa of the returned closed loop (``nan`` without a gain).
     info : dict
-        Method-specific extras (solver settings, continuation stages, ...).
+        Method-specific extras (solver settings, continuation stages, the traceback of
+        a ``solver_error``, ...).
     """
 
     def __repr__(self) -> str:
@@ -108,19 +115,49 @@ def make_result(
     G0=None,
     bound: float | None = None,
     info: dict | None = None,
+    marginal: bool | None = None,
+    abscissa: float | None = None,
 ) -> SOFResult:
-    """Assemble an :class:`SOFResult` with every field present (internal helper)."""
+    """Assemble an :class:`SOFResult` with every field present (internal helper).
+
+    Prefer :meth:`lmi_sof.solvers.frame.RunFrame.finish`, which also recomputes ``J``.
+    Here ``J`` is only guarded (a rounding-level negative value becomes 0, the raw
+    value in ``info["J_raw"]``) and the ``marginal`` flag is computed when not given.
+    """
+    from .stability import stability_margin
+
     m, p = problem.gain_shape
+    info = dict(info or {})
+    has_gain = G is not None and np.all(np.isfinite(G))
     G = np.full((m, p), np.nan) if G is None else np.asarray(G, dtype=float)
     jac = np.full(problem.n_free, np.nan) if jac is None else np.asarray(jac, dtype=float)
     status = Status(status)
+    J = float(J)
+    if J < 0:
+        info["J_raw"] = J
+        J = 0.0
+    if marginal is None or abscissa is None:
+        marginal, abscissa = False, np.nan
+        if has_gain:
+            try:
+                sm = stability_margin(problem.closed_loop_matrix(G))
+            except Exception:  # noqa: BLE001 - ill-posed loop
+                sm = None
+            if sm is not None:
+                marginal, abscissa = sm.marginal, sm.abscissa
+                if marginal:
+                    message = f"{message}; marginal: {sm.describe()}"
+    if isinstance(history, pd.DataFrame):
+        hist = history
+    else:
+        hist = pd.DataFrame(list(history))
     res = SOFResult(
-        G=G, J=float(J), status=status, success=status.is_success, message=message,
-        nit=int(nit), history=pd.DataFrame(list(history)), x=x, jac=jac,
-        grad_norm=float(np.linalg.norm(jac)) if jac.size else 0.0, fun=float(J),
+        G=G, J=J, status=status, success=status.is_success, message=message,
+        nit=int(nit), history=hist, x=x, jac=jac,
+        grad_norm=float(np.linalg.norm(jac)) if jac.size else 0.0, fun=J,
         nfev=int(nfev), nlyap=int(nlyap), nsdp=int(nsdp), time=float(time), method=method,
-        G0=None if G0 is None else np.asarray(G0, dtype=float), info=dict(info or {}),
-        problem=problem.name,
+        G0=None if G0 is None else np.asarray(G0, dtype=float), info=info,
+        problem=problem.name, marginal=bool(marginal), abscissa=float(abscissa),
     )
     if bound is not None:
         res["bound"] = float(bound)

@@ -1,0 +1,204 @@
+"""The run frame every method works in: budget, history recorder and the one ``finish``.
+
+Use inside a method (see :mod:`lmi_sof.solvers.registry` for the method contract)::
+
+    def my_method(problem, G0=None, *, frame: RunFrame, tol, maxiter):
+        ...
+        for k in range(maxiter):
+            if frame.expired():
+                return frame.finish(G=G, status=Status.TIME_LIMIT, message="...", nit=k)
+            ...
+            frame.record(phase="main", iteration=k, J=J, grad_norm=gn, nlyap=model.nlyap,
+                         step=t)                  # "step" declared in extra_columns
+        return frame.finish(G=G, status=Status.CONVERGED, message="...", nit=k,
+                            x=theta, jac=g, nfev=model.nfev, nlyap=model.nlyap)
+
+``solve`` creates the frame (``RunFrame(problem, method=name, G0=G0,
+time_limit=options["time_limit"], extra_columns=...)``) and starts its clock just
+before calling the method.
+
+History columns: the common ones, always present and meaning the same for every method,
+
+``phase`` (str: "continuation", "main", "phase1", "vk-P", ...), ``iteration`` (int,
+counted within the run), ``J`` (cost of the current iterate), ``grad_norm``
+(``||dJ/dtheta||``), ``time`` (seconds since the start, set by ``record``), ``nlyap``,
+``nsdp`` (cumulative solves), ``bound`` (certified upper bound, LMI methods),
+
+then the method-specific ones declared in ``extra_columns``. A value not given is
+NaN (``None`` for ``phase``). Undeclared keywords raise ``ValueError`` (a programming
+error; inside ``solve`` it becomes ``solver_error``).
+
+``finish`` recomputes ``J`` from ``G`` (one Lyapunov solve, the method's value is
+kept in ``info["J_method"]`` when it differs), clamps rounding-level negatives to 0
+(``J`` is a squared norm), and flags ``marginal`` when the returned closed loop has
+no stability margin worth the name (:mod:`lmi_sof.stability`), saying so in the
+message.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pandas as pd
+
+from ..result import SOFResult, Status
+from ..stability import stability_margin
+
+__all__ = ["RunFrame", "COMMON_COLUMNS"]
+
+#: The history columns shared by every method, in order.
+COMMON_COLUMNS = ("phase", "iteration", "J", "grad_norm", "time", "nlyap", "nsdp", "bound")
+
+
+class RunFrame:
+    """Budget, history and result assembly of one run.
+
+    Parameters
+    ----------
+    problem : SOFProblem
+    method : str
+        Method name (stored in the result).
+    G0 : ndarray, optional
+        The start gain given to the method (stored in the result).
+    time_limit : float, optional
+        Seconds from the frame's start; ``None`` is unlimited.
+    extra_columns : sequence of str
+        Method-specific history columns accepted by :meth:`record`.
+    """
+
+    def __init__(self, problem, *, method: str, G0=None, time_limit: float | None = None,
+                 extra_columns=()):
+        self.problem = problem
+        self.method = method
+        self.G0 = None if G0 is None else np.asarray(G0, dtype=float)
+        self.time_limit = None if time_limit is None else float(time_limit)
+        clash = set(extra_columns) & set(COMMON_COLUMNS)
+        if clash:
+            raise ValueError(f"extra columns {sorted(clash)} are common columns already")
+        self.extra_columns = tuple(extra_columns)
+        self._columns = COMMON_COLUMNS + self.extra_columns
+        self._allowed = frozenset(self._columns) - {"time"}
+        self.rows: list[dict] = []
+        self.info: dict = {}
+        self.t0 = time.perf_counter()
+
+    # ------------------------------------------------------------ budget
+    def restart_clock(self) -> None:
+        """Start the clock now (``solve`` calls this just before the method)."""
+        self.t0 = time.perf_counter()
+
+    def elapsed(self) -> float:
+        """Seconds since the start."""
+        return time.perf_counter() - self.t0
+
+    def remaining(self) -> float | None:
+        """Seconds left (never negative), ``None`` when unlimited."""
+        if self.time_limit is None:
+            return None
+        return max(0.0, self.time_limit - self.elapsed())
+
+    def expired(self) -> bool:
+        """Whether the time limit is used up (``time_limit=0`` is expired at once)."""
+        return self.time_limit is not None and self.elapsed() >= self.time_limit
+
+    def time_limit_message(self) -> str:
+        """The message of a ``time_limit`` status."""
+        return f"time limit {self.time_limit:g} s reached after {self.elapsed():.3g} s"
+
+    # ----------------------------------------------------------- history
+    def record(self, *, phase: str | None = None, iteration: int | None = None,
+               J: float = np.nan, grad_norm: float = np.nan, nlyap: float = np.nan,
+               nsdp: float = np.nan, bound: float = np.nan, **extra) -> dict:
+        """Append one history row (``time`` is set here). Returns the row."""
+        bad = set(extra) - self._allowed
+        if bad:
+            raise ValueError(f"history columns {sorted(bad)} were not declared in "
+                             f"extra_columns={self.extra_columns}")
+        row = {"phase": phase, "iteration": np.nan if iteration is None else iteration,
+               "J": J, "grad_norm": grad_norm, "time": self.elapsed(), "nlyap": nlyap,
+               "nsdp": nsdp, "bound": bound}
+        row.update(extra)
+        self.rows.append(row)
+        return row
+
+    def history(self) -> pd.DataFrame:
+        """The rows so far as a DataFrame with every declared column, in order."""
+        if not self.rows:
+            return pd.DataFrame(columns=list(self._columns))
+        return pd.DataFrame(self.rows).reindex(columns=list(self._columns))
+
+    # ------------------------------------------------------------ result
+    def finish(self, *, G, status, message: str, nit: int, x=None, jac=None, nfev: int = 0,
+               nlyap: int = 0, nsdp: int = 0, bound: float | None = None, certificate=None,
+               info: dict | None = None, J: float | None = None) -> SOFResult:
+        """Build the :class:`~lmi_sof.result.SOFResult` of the run.
+
+        Parameters
+        ----------
+        G : (m, p) array_like or None
+            The returned physical gain (``None``: no stabilising gain found).
+        status : Status or str
+        message : str
+        nit : int
+            Iterations of the main loop.
+        x, jac : ndarray, optional
+            Free parameters and gradient at the end (scipy conventions).
+        nfev, nlyap, nsdp : int
+            Counters.
+        bound : float, optional
+            Certified upper bound on ``J``.
+        certificate : object, optional
+            Stored in ``info["certificate"]``.
+        info : dict, optional
+            Method-specific extras, merged into the frame's ``info``.
+        J : float, optional
+            The method's own value of ``J(G)``; ``finish`` recomputes it regardless.
+
+        Notes
+        -----
+        ``J`` is recomputed from ``G`` by :func:`lmi_sof.cost.cost`, so every method
+        reports the same quantity, and is never negative: a squared H2 norm computed
+        as ``tr(P W3)`` can come out at ``-1e-11`` at an optimum ``J* = 0``; that is
+        rounding, reported as ``0`` with the raw value in ``info["J_raw"]``.
+        """
+        from ..cost import cost
+
+        status = Status(status)
+        inf = dict(self.info)
+        inf.update(info or {})
+        if certificate is not None:
+            inf["certificate"] = certificate
+        marginal = False
+        abscissa = np.nan
+        if G is not None and np.all(np.isfinite(G)):
+            G = self.problem.check_gain(G, "G")
+            J_true = float(cost(self.problem, G))
+            try:
+                sm = stability_margin(self.problem.closed_loop_matrix(G))
+            except Exception:  # noqa: BLE001 - an ill-posed loop (I + G Dyu singular)
+                sm = None
+            if sm is not None:
+                abscissa = sm.abscissa
+                marginal = sm.marginal
+                inf["stability"] = {"abscissa": sm.abscissa, "radius": sm.radius,
+                                    "relative_margin": sm.relative_margin}
+                if marginal:
+                    message = f"{message}; marginal: {sm.describe()}"
+            if J is not None and np.isfinite(J) and J != J_true:
+                inf["J_method"] = float(J)
+            if J_true < 0:
+                inf["J_raw"] = J_true
+                J_true = 0.0
+        else:
+            G, J_true = None, np.inf
+        return _result(problem=self.problem, method=self.method, G=G, J=J_true, status=status,
+                       message=message, nit=nit, history=self.history(), time=self.elapsed(),
+                       x=x, jac=jac, nfev=nfev, nlyap=nlyap, nsdp=nsdp, G0=self.G0,
+                       bound=bound, info=inf, marginal=marginal, abscissa=abscissa)
+
+
+def _result(**kw) -> SOFResult:
+    from ..result import make_result
+
+    return make_result(**kw)
