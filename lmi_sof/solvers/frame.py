@@ -107,6 +107,13 @@ class RunFrame:
         return f"time limit {self.time_limit:g} s reached after {self.elapsed():.3g} s"
 
     # ----------------------------------------------------------- history
+    def add_columns(self, *names: str) -> None:
+        """Declare more method-specific history columns (names already known are skipped)."""
+        new = tuple(c for c in names if c not in self._columns)
+        self.extra_columns += new
+        self._columns += new
+        self._allowed = frozenset(self._columns) - {"time"}
+
     def record(self, *, phase: str | None = None, iteration: int | None = None,
                J: float = np.nan, grad_norm: float = np.nan, nlyap: float = np.nan,
                nsdp: float = np.nan, bound: float = np.nan, **extra) -> dict:
