@@ -13,10 +13,10 @@ names come from ``initialization/CRM/Load_ModelDescriptionLists_CRM.m``.
 of the sensor and load outputs this module can use (:data:`STORED_OUTPUTS`) and
 the names. Rebuild it from a checkout of the benchmark with::
 
-    python -m lmi_sof.models.crm_gla /path/to/GLA-Benchmark-files
+    python -m comparisons.gla.build_crm_data /path/to/GLA-Benchmark-files
 
 where the folder holds ``C2_M0_86_9100m.mat`` and
-``Load_ModelDescriptionLists_CRM.m`` (see :func:`build_crm_data`).
+``Load_ModelDescriptionLists_CRM.m``.
 
 Assembled plant (:func:`crm_plant`)
 -----------------------------------
@@ -37,10 +37,11 @@ Assembled plant (:func:`crm_plant`)
   pair, S2 = S4). S1 and S3 have the same sign convention in the model (their
   responses in ``nz`` are identical), so "symmetric" is ``S1 = S3``.
 * **Gust.** ``vgust_z`` is the output of a shaping filter driven by unit-intensity
-  white noise ``d``: von Kármán (CS-25.341(b), ``L = 762 m``) by the 5-pole,
-  4-zero rational approximation of the project notes (aero.md §5.6), or Dryden
+  white noise ``d``: von Kármán (CS-25.341(b), ``L = 762 m``) by the wide-band
+  5-pole, 4-zero rational approximation of :mod:`lmi_sof.gla.turbulence`, or Dryden
   (``(1 + √3 T s) / (1 + T s)²`` form); ``σ = 1 m/s`` and ``V = V_t`` by
-  default. The filter is strictly proper, so ``Dzd = 0`` and ``Dyd = 0``.
+  default. The filter is strictly proper, so ``Dzd = 0`` and ``Dyd = 0``. With
+  ``turbulence="none"`` the disturbance is ``vgust_z`` itself (m/s, for 1-cos gusts).
 * **Measurements** (default :data:`DEFAULT_MEASUREMENTS`): ``nz`` (load factor,
   ``-a_z/g``), ``DTheta_Dt`` (pitch rate, deg/s) and ``alpha_aero`` (angle of
   attack at the nose, deg), all in the benchmark's classical sensor set.
@@ -55,26 +56,22 @@ The state count is 266 (aircraft) + 6 (actuators) + 5 (von Kármán) = 277.
 
 from __future__ import annotations
 
-import re
-import sys
 from collections.abc import Sequence
 from functools import lru_cache
 from importlib import resources
-from pathlib import Path
 
 import numpy as np
 import scipy.linalg as sla
 
+from ..gla.errors import GustSpecError
+from ..gla.turbulence import dryden_filter, von_karman_filter
 from ..plant import Plant
 from ..problem import SOFProblem
 
-__all__ = ["crm", "crm_plant", "crm_data", "parse_name_lists", "build_crm_data",
-           "von_karman_filter", "dryden_filter", "open_loop_rms",
+__all__ = ["crm", "crm_plant", "crm_data", "open_loop_rms", "CRMModel",
            "DEFAULT_MEASUREMENTS", "DEFAULT_PERFORMANCE", "STORED_OUTPUTS", "COMMANDS"]
 
 _DATA_FILE = "data/crm_gla.npz"
-_MAT_FILE = "C2_M0_86_9100m.mat"
-_LIST_FILE = "Load_ModelDescriptionLists_CRM.m"
 
 #: the benchmark's commanded inputs (``ACT_Inputs``), in order: u = [de_c, da_in_c, da_out_c]
 COMMANDS = ("de_c", "da_in_c", "da_out_c")
@@ -107,92 +104,7 @@ _SURFACE_MAP = np.array([
     [1.0, 0.0, 0.0],  # CS_EL
 ])
 
-#: von Kármán approximation (aero.md §5.6): zeros and poles in units of V/L
-_VK_ZEROS = (0.36601, 7.5603, 64.054, 559.03)
-_VK_POLES = (0.44732, 1.2659, 10.788, 91.524, 820.78)
-
-
-# ----------------------------------------------------------------------- name lists
-def parse_name_lists(path: str | Path) -> dict[str, list[tuple[str, ...]]]:
-    """Parse the MATLAB cell arrays of ``Load_ModelDescriptionLists_CRM.m``.
-
-    Parameters
-    ----------
-    path : str or Path
-        The ``.m`` file.
-
-    Returns
-    -------
-    dict
-        ``{"ACT_Inputs": [...], "ACT_Outputs": [...], "AC_Inputs": [...],
-        "AC_Outputs": [...]}``; each row is ``(name, unit, latex, description)``.
-        Comment lines (``%...``) are skipped.
-    """
-    text = Path(path).read_text(encoding="utf-8", errors="replace")
-    out: dict[str, list[tuple[str, ...]]] = {}
-    pattern = re.compile(r"model_description\.(\w+)\s*=\s*\.\.\.\s*\{(.*?)\};", re.S)
-    for match in pattern.finditer(text):
-        rows = []
-        for line in match.group(2).splitlines():
-            code = line.strip()
-            if not code or code.startswith("%"):
-                continue
-            fields = re.findall(r"'((?:[^']|'')*)'", code)
-            if fields:
-                rows.append(tuple(f.replace("''", "'") for f in fields))
-        out[match.group(1)] = rows
-    return out
-
-
 # ------------------------------------------------------------------------- data
-def build_crm_data(source_dir: str | Path, *, out_path: str | Path | None = None) -> Path:
-    """Re-create ``crm_gla.npz`` from the benchmark's ``.mat`` and ``.m`` files.
-
-    Parameters
-    ----------
-    source_dir : str or Path
-        Folder with ``C2_M0_86_9100m.mat`` and ``Load_ModelDescriptionLists_CRM.m``.
-    out_path : str or Path, optional
-        Target file; default the package's ``models/data/crm_gla.npz``.
-
-    Returns
-    -------
-    Path
-        The written file.
-    """
-    import scipy.io as sio
-
-    source_dir = Path(source_dir)
-    mat = sio.loadmat(source_dir / _MAT_FILE, squeeze_me=True, struct_as_record=False)
-    sys_ = mat["linear_sys"]
-    A, B, C, D = (np.asarray(getattr(sys_, k), dtype=float) for k in "ABCD")
-    lists = parse_name_lists(source_dir / _LIST_FILE)
-    outputs = lists["AC_Outputs"]
-    if len(outputs) != C.shape[0] or len(lists["AC_Inputs"]) != B.shape[1]:
-        raise ValueError(f"name lists ({len(outputs)} outputs, {len(lists['AC_Inputs'])} "
-                         f"inputs) do not match C {C.shape} / B {B.shape}")
-    index = {row[0]: i for i, row in enumerate(outputs)}
-    rows = [index[name] for name in STORED_OUTPUTS]
-    fp = mat["flight_point"]
-    fp_keys = [k for k in fp._fieldnames if np.isscalar(getattr(fp, k))
-               and not isinstance(getattr(fp, k), str)]
-    if out_path is None:
-        out_path = Path(__file__).with_name("data") / "crm_gla.npz"
-    out_path = Path(out_path)
-    np.savez_compressed(
-        out_path, A=A, B=B, C=C[rows], D=D[rows], output_rows=np.asarray(rows),
-        output_names=np.asarray([outputs[i][0] for i in rows]),
-        output_units=np.asarray([outputs[i][1] for i in rows]),
-        output_descriptions=np.asarray([outputs[i][3] for i in rows]),
-        input_names=np.asarray([r[0] for r in lists["AC_Inputs"]]),
-        input_units=np.asarray([r[1] for r in lists["AC_Inputs"]]),
-        command_names=np.asarray([r[0] for r in lists["ACT_Inputs"]]),
-        flight_point_keys=np.asarray(fp_keys),
-        flight_point_values=np.asarray([float(getattr(fp, k)) for k in fp_keys]),
-        mass_case=np.asarray(str(fp.mass_case)))
-    return out_path
-
-
 @lru_cache(maxsize=1)
 def _load_npz() -> dict:
     with resources.files(__package__).joinpath(_DATA_FILE).open("rb") as fh:
@@ -222,83 +134,6 @@ def crm_data() -> dict:
     return data
 
 
-# ------------------------------------------------------------------ gust filters
-def _cascade(gain: float, zeros: Sequence[float], poles: Sequence[float]):
-    """State space of ``gain * prod(s + z_i) / prod(s + p_i)``, a chain of lead/lag sections.
-
-    ``len(poles) = len(zeros) + 1``; the last pole is a pure lag, so the result is
-    strictly proper. Returns ``(A, B, C)``.
-    """
-    n = len(poles)
-    A = np.zeros((n, n))
-    B = np.zeros((n, 1))
-    B[0, 0] = 1.0
-    # section k: x_k' = -p_k x_k + v_k,  v_{k+1} = (z_k - p_k) x_k + v_k
-    feed = np.zeros(n)  # output of the current section as a row over the states
-    direct = 1.0  # coefficient of the filter input in that output
-    for k in range(n):
-        A[k, k] = -poles[k]
-        # input of section k is the output of section k-1: feed @ x + direct * w
-        A[k, :k] += feed[:k]
-        B[k, 0] = direct
-        if k < len(zeros):
-            row = feed.copy()
-            row[k] += zeros[k] - poles[k]
-            feed = row
-        else:
-            feed = np.zeros(n)
-            feed[k] = 1.0
-            direct = 0.0
-    C = gain * feed.reshape(1, n)
-    return A, B, C
-
-
-def von_karman_filter(*, sigma: float = 1.0, V: float, L: float = 762.0):
-    """Rational von Kármán shaping filter for vertical gusts (CS-25.341(b)).
-
-    ``H(s) = σ √(L/V) N(s T) / D(s T)`` with ``T = L / V`` and the unit-DC-gain
-    5-pole / 4-zero approximation of aero.md §5.6. Driven by unit-intensity
-    white noise its output has variance ≈ ``σ²`` (0.999 σ²) and its PSD follows
-    the CS-25 spectrum within -4 %/+2 % from 5e-4 to 90 Hz (claims of the notes;
-    the variance is checked in the tests).
-
-    Parameters
-    ----------
-    sigma : float
-        RMS gust velocity (m/s).
-    V : float
-        True airspeed (m/s).
-    L : float
-        Scale of turbulence (m), 762 m in CS-25.
-
-    Returns
-    -------
-    A, B, C : ndarray
-        Strictly proper realisation (5 states, ``D = 0``).
-    """
-    T = L / V
-    zeros = [z / T for z in _VK_ZEROS]
-    poles = [p / T for p in _VK_POLES]
-    dc = np.prod(poles) / np.prod(zeros)  # makes N(0)/D(0) = 1
-    return _cascade(sigma * np.sqrt(L / V) * dc, zeros, poles)
-
-
-def dryden_filter(*, sigma: float = 1.0, V: float, L: float = 762.0):
-    """Dryden vertical-gust shaping filter ``σ √(L/(π V)) (1 + √3 T s) / (1 + T s)²``, T = L/V.
-
-    Scaled for unit-intensity white noise, two-sided PSD convention (output
-    variance ``σ²``): ``H(s) = σ √(L/V) (1 + √3 T s) / (1 + T s)²``.
-
-    Returns
-    -------
-    A, B, C : ndarray
-        Strictly proper realisation (2 states).
-    """
-    T = L / V
-    gain = sigma * np.sqrt(L / V) * np.sqrt(3.0) / T  # (√3 T)(s + 1/(√3 T)) / (T² (s+1/T)²)
-    return _cascade(gain, [1.0 / (np.sqrt(3.0) * T)], [1.0 / T, 1.0 / T])
-
-
 # ---------------------------------------------------------------------- plant
 def crm_plant(
     *,
@@ -320,8 +155,8 @@ def crm_plant(
     actuator_omega, actuator_zeta : float
         Natural frequency (rad/s) and damping of the second-order actuators
         (benchmark default 10 rad/s, 0.8).
-    turbulence : {"von_karman", "dryden"}
-        Gust shaping filter.
+    turbulence : {"von_karman", "dryden", "none"}
+        Gust shaping filter; ``"none"``: ``d`` is the gust velocity ``vgust_z`` (m/s).
     gust_sigma, gust_length : float
         RMS gust velocity (m/s) and scale length (m); the speed is ``V_t``.
     noise : sequence of float, optional
@@ -364,12 +199,22 @@ def crm_plant(
     # surface signals from actuator states: pos = M x_pos, rate = M x_rate, acc = M acc
     Sp = np.hstack([M, np.zeros((5, nc))])
     Sr = np.hstack([np.zeros((5, nc)), M])
-    if turbulence == "von_karman":
-        Ag, Bgf, Cgf = von_karman_filter(sigma=gust_sigma, V=fp["Vt"], L=gust_length)
-    elif turbulence == "dryden":
-        Ag, Bgf, Cgf = dryden_filter(sigma=gust_sigma, V=fp["Vt"], L=gust_length)
+    for key, val in (("gust_sigma", gust_sigma), ("gust_length", gust_length)):
+        if not (np.isfinite(val) and val > 0):
+            raise GustSpecError(f"{key} must be positive and finite, got {val!r}")
+    for key, val in (("actuator_omega", w), ("actuator_zeta", zeta)):
+        if not (np.isfinite(val) and val > 0):
+            raise ValueError(f"{key} must be positive, got {val!r}")
+    if turbulence in ("von_karman", "dryden"):
+        make = von_karman_filter if turbulence == "von_karman" else dryden_filter
+        filt = make(sigma=gust_sigma, velocity=fp["Vt"], scale=gust_length)
+        Ag, Bgf, Cgf, Dgf = filt.A, filt.B, filt.C[:1], np.zeros((1, 1))
+    elif turbulence == "none":
+        Ag, Bgf, Cgf, Dgf = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
+                             np.ones((1, 1)))
     else:
-        raise ValueError(f"turbulence must be 'von_karman' or 'dryden', got {turbulence!r}")
+        raise GustSpecError(f"turbulence must be 'von_karman', 'dryden' or 'none', "
+                            f"got {turbulence!r}")
     ng = Ag.shape[0]
     A = np.zeros((na + 2 * nc + ng,) * 2)
     ia, ic, ig = slice(0, na), slice(na, na + 2 * nc), slice(na + 2 * nc, None)
@@ -383,6 +228,7 @@ def crm_plant(
     Bu[ic] = Bact
     Bd = np.zeros((A.shape[0], 1))
     Bd[ig] = Bgf
+    Bd[ia] += Bg @ Dgf
 
     def out(rows):
         C = np.hstack([Ca[rows], Dp[rows] @ Sp + Dr[rows] @ Sr + Dacc[rows] @ M @ Ka,
@@ -393,6 +239,7 @@ def crm_plant(
     zi = [index[s] for s in performance]
     Cy, Dyu = out(yi)
     Cz, Dzu = out(zi)
+    Dyd, Dzd = Dg[yi] @ Dgf, Dg[zi] @ Dgf
     p = len(yi)
     if noise is None:
         Dyn, noise_names = None, None
@@ -413,7 +260,7 @@ def crm_plant(
         "units": {s: str(data["output_units"][index[s]]) for s in (*measurements, *performance)},
         "source": "DLR-FT CRM GLA Benchmark, C2_M0_86_9100m.mat (MIT licence)",
     }
-    return Plant(A=A, Bu=Bu, Bd=Bd, Cy=Cy, Dyu=Dyu, Dyn=Dyn, Cz=Cz, Dzu=Dzu,
+    return Plant(A=A, Bu=Bu, Bd=Bd, Cy=Cy, Dyu=Dyu, Dyd=Dyd, Dyn=Dyn, Cz=Cz, Dzu=Dzu, Dzd=Dzd,
                  state_names=state_names, control_names=COMMANDS,
                  disturbance_names=["w_gust"], noise_names=noise_names,
                  measurement_names=measurements, performance_names=performance, meta=meta)
@@ -495,6 +342,34 @@ def crm(
     return prob
 
 
-if __name__ == "__main__":  # python -m lmi_sof.models.crm_gla [source_dir]
-    src = sys.argv[1] if len(sys.argv) > 1 else "/work/shared/data/crm_gla"
-    print(f"wrote {build_crm_data(src)}")
+class CRMModel:
+    """The CRM benchmark with the GLA interface of the regional aircraft's model.
+
+    ``gla_system``, ``gla_problem`` and ``evaluate`` as for
+    :class:`lmi_sof.models.aircraft.AircraftModel` (see :mod:`lmi_sof.gla.crm_benchmark` for the
+    stated limits, reference values and sensor sets). ``plant_options`` go to :func:`crm_plant`.
+    """
+
+    def __init__(self, **plant_options):
+        self.plant_options = dict(plant_options)
+
+    def gla_system(self, sensors: str = "nz_q"):
+        """The GLA system with a named sensor set."""
+        from ..gla.crm_benchmark import gla_system
+
+        return gla_system(sensors=sensors, **self.plant_options)
+
+    def gla_problem(self, *, sensors: str = "nz_q", rho: float = 1.0,
+                    rho_rate: float | None = None, references: dict | None = None,
+                    weights: dict | None = None, mask=None) -> SOFProblem:
+        """The GLA H2 problem in physical units at the CS-25 design turbulence."""
+        from ..gla.crm_benchmark import gla_problem
+
+        return gla_problem(sensors=sensors, rho=rho, rho_rate=rho_rate, references=references,
+                           weights=weights, mask=mask, system=self.gla_system(sensors))
+
+    def evaluate(self, G, *, sensors: str = "nz_q", **options):
+        """Closed-loop evaluation of ``u = -G y`` (:func:`lmi_sof.gla.crm_benchmark.evaluate`)."""
+        from ..gla.crm_benchmark import evaluate
+
+        return evaluate(G, system=self.gla_system(sensors), **options)

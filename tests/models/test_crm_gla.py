@@ -8,8 +8,11 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
+from comparisons.gla.build_crm_data import parse_name_lists
 from lmi_sof import solve
 from lmi_sof.cost import cost
+from lmi_sof.gla.errors import GustSpecError
+from lmi_sof.gla.turbulence import dryden_filter, von_karman_filter
 from lmi_sof.models import crm_gla as crm_mod
 from lmi_sof.models.crm_gla import (
     COMMANDS,
@@ -18,9 +21,6 @@ from lmi_sof.models.crm_gla import (
     crm,
     crm_data,
     crm_plant,
-    dryden_filter,
-    parse_name_lists,
-    von_karman_filter,
 )
 
 SOURCE = Path("/work/shared/data/crm_gla")
@@ -74,16 +74,37 @@ def test_plant_sizes(plant):
 
 @pytest.mark.parametrize("make", [von_karman_filter, dryden_filter])
 def test_gust_filter_variance(make):
-    A, B, C = make(sigma=2.0, V=260.9, L=762.0)
-    X = sla.solve_continuous_lyapunov(A, -B @ B.T)
-    assert (C @ X @ C.T).item() == pytest.approx(4.0, rel=2e-3)
+    f = make(sigma=2.0, velocity=260.9, scale=762.0)
+    X = sla.solve_continuous_lyapunov(f.A, -f.B @ f.B.T)
+    assert (f.C[:1] @ X @ f.C[:1].T).item() == pytest.approx(4.0, rel=2e-3)
 
 
 def test_gust_filter_dc_gain():
     V, L = 260.9, 762.0
     for make in (von_karman_filter, dryden_filter):
-        A, B, C = make(sigma=1.0, V=V, L=L)
-        assert (-C @ np.linalg.solve(A, B)).item() == pytest.approx(np.sqrt(L / V))
+        f = make(sigma=1.0, velocity=V, scale=L)
+        assert (-f.C[:1] @ np.linalg.solve(f.A, f.B)).item() == pytest.approx(np.sqrt(L / V))
+
+
+def test_bad_gust_settings_raise():
+    with pytest.raises(GustSpecError, match="gust_sigma"):
+        crm(gust_sigma=-1)
+    with pytest.raises(GustSpecError, match="gust_length"):
+        crm_plant(gust_length=0.0)
+    with pytest.raises(GustSpecError, match="turbulence"):
+        crm_plant(turbulence="kaimal")
+
+
+def test_raw_gust_channel_is_the_filtered_one_without_filter(plant):
+    """``turbulence="none"`` feeds vgust_z straight in: H_vk(s) * H_raw(s) = H_filtered(s)."""
+    raw = crm_plant(turbulence="none")
+    f = von_karman_filter(sigma=1.0, velocity=plant.meta["flight_point"]["Vt"])
+    for fr in (0.1, 1.0, 5.0):
+        s = 2j * np.pi * fr
+        h_f = (f.C[0] @ np.linalg.solve(s * np.eye(f.n) - f.A, f.B))[0]
+        h_raw = raw.Cz @ np.linalg.solve(s * np.eye(raw.n) - raw.A, raw.Bd) + raw.Dzd
+        h_turb = plant.Cz @ np.linalg.solve(s * np.eye(plant.n) - plant.A, plant.Bd)
+        np.testing.assert_allclose(h_raw * h_f, h_turb, rtol=1e-8)
 
 
 @needs_source
@@ -108,7 +129,8 @@ def test_frequency_response_matches_mat(plant):
     rows = [names.index(s) for s in (*DEFAULT_MEASUREMENTS, *DEFAULT_PERFORMANCE)]
     M = crm_mod._SURFACE_MAP
     w, zeta = plant.meta["actuator"]["omega"], plant.meta["actuator"]["zeta"]
-    Ag, Bg, Cg = von_karman_filter(sigma=1.0, V=plant.meta["flight_point"]["Vt"])
+    vk = von_karman_filter(sigma=1.0, velocity=plant.meta["flight_point"]["Vt"])
+    Ag, Bg, Cg = vk.A, vk.B, vk.C[:1]
     Cp = np.vstack([plant.Cy, plant.Cz])
     Dp = np.vstack([plant.Dyu, plant.Dzu])
     for f in (0.05, 0.3, 1.0, 2.5, 8.0):

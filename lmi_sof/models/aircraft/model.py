@@ -17,7 +17,13 @@ from .coupling import GAFSet, GustZones
 from .errors import GustParameterError, MissingDataError
 from .gust import one_minus_cosine, pade_delay, von_karman_filter
 from .response import frequency_domain_gust_response, simulate
-from .rfa import default_lags, fit_minimum_state, fit_quasi_steady, fit_roger
+from .rfa import (
+    default_lags,
+    fit_delayed_roger,
+    fit_minimum_state,
+    fit_quasi_steady,
+    fit_roger,
+)
 
 __all__ = ["AircraftModel", "aircraft", "load_data", "SPEED_OF_SOUND"]
 
@@ -204,6 +210,62 @@ class AircraftModel:
                                         amplitude=amplitude)[0]
         return df
 
+    def flutter_speed(self, G: np.ndarray | None = None, *, method: str = "state_space",
+                      v_min: float = 100.0, v_max: float = 400.0, dv: float = 10.0,
+                      rho: float | None = None) -> float:
+        """Lowest flutter speed (m/s) at this Mach number and density, ``inf`` if none.
+
+        Speed is varied at fixed Mach and density, as in the thesis' flutter diagrams (M 0.71,
+        rho 0.53 kg/m^3 at the default flight point).
+
+        Parameters
+        ----------
+        G : (2, 6) array, optional
+            Static output feedback ``u = -G y`` on :data:`MEASUREMENTS`, closed through the
+            servos of the model's plant; open loop if None.
+        method : {"state_space", "pk"}
+            ``"state_space"``: first speed where an eigenvalue of this model's rational state
+            space (open or closed loop) crosses into the right half plane (grid ``dv``, then
+            bisection to 0.05 m/s). ``"pk"``: p-k on the exact interpolated GAFs (open loop
+            only), elastic roots tracked from 5 m/s.
+        v_min, v_max, dv : float
+            Scanned speed range and grid (m/s).
+        rho : float, optional
+            Air density (default: this flight point's).
+
+        Returns
+        -------
+        float
+            Flutter speed (m/s), ``inf`` if the model is stable on ``[v_min, v_max]``.
+
+        Raises
+        ------
+        GustParameterError
+            Bad range or method, or a gain with the p-k method.
+        ShapeError
+            ``G`` is not (2, 6).
+        """
+        from .flutter import pk_flutter, state_space_flutter_speed
+
+        rho = self.rho if rho is None else float(rho)
+        if not (0 < v_min < v_max and dv > 0 and rho > 0):
+            raise GustParameterError(f"need 0 < v_min < v_max, dv > 0, rho > 0; got v_min="
+                                     f"{v_min}, v_max={v_max}, dv={dv}, rho={rho}")
+        grid = np.arange(v_min, v_max + 0.5 * dv, dv)
+        if method == "state_space":
+            return state_space_flutter_speed(
+                self.structure, self.fits["h"], self.fits["g"], rho=rho, b_ref=self.gafs.b_ref,
+                v_grid=grid, G=G, measurements=MEASUREMENTS if G is not None else None)[0]
+        if method != "pk":
+            raise GustParameterError(f"method must be 'state_space' or 'pk', got {method!r}")
+        if G is not None:
+            raise GustParameterError("the p-k method is open loop only; use "
+                                     "method='state_space' with a gain")
+        im = self.gafs.at_mach(self.mach)
+        Qhh = self.gafs.Qhh[im][:, self.keep][:, :, self.keep]
+        return pk_flutter(self.structure, k=self.gafs.k, Qhh=Qhh, velocities=grid, rho=rho,
+                          b_ref=self.gafs.b_ref).flutter_speed()
+
     def gust_response_frequency_domain(self, gust_length: float, amplitude: float = 1.0,
                                        t_end: float | None = None, *, dt: float = 0.002,
                                        t_pad: float = 30.0) -> pd.DataFrame:
@@ -266,6 +328,7 @@ class AircraftModel:
 
         pl = self.plant
         weights = {"WRBM": 1.0, "WRTM": 1.0, "az_cg": 0.1} if load_weights is None else load_weights
+        _check_load_weights(weights, pl.performance_names)
         S = solve_continuous_lyapunov(pl.A, -pl.Bd @ pl.Bd.T)
         rms = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", pl.Cz, S, pl.Cz), 0.0))
         d_ref, r_ref = np.deg2rad(deflection_ref_deg), np.deg2rad(rate_ref_deg_s)
@@ -281,6 +344,47 @@ class AircraftModel:
                                      Wuu=rho / d_ref**2 * np.eye(pl.m), mask=mask, name=name)
         prob.meta["rms_open_loop"] = dict(zip(pl.performance_names, rms.tolist(), strict=True))
         return prob
+
+    def gla_system(self, sensors: str = "wing_cg_accel_q"):
+        """This flight point as a :class:`lmi_sof.gla.system.GLASystem` with a named sensor set.
+
+        See :data:`lmi_sof.gla.regional.SENSOR_SETS` for the sets.
+        """
+        from lmi_sof.gla.regional import gla_system
+
+        return gla_system(self, sensors=sensors)
+
+    def gla_problem(self, *, sensors: str = "wing_cg_accel_q", rho: float = 1.0,
+                    rho_rate: float | None = None, references: dict | None = None,
+                    weights: dict | None = None, mask=None):
+        """The GLA H2 problem posed in physical units at the CS-25 design turbulence.
+
+        See :func:`lmi_sof.gla.regional.gla_problem`.
+        """
+        from lmi_sof.gla.regional import gla_problem
+
+        return gla_problem(self, sensors=sensors, rho=rho, rho_rate=rho_rate,
+                           references=references, weights=weights, mask=mask)
+
+    def evaluate(self, G, *, sensors: str = "wing_cg_accel_q", **options):
+        """Closed-loop evaluation of ``u = -G y`` (see :func:`lmi_sof.gla.regional.evaluate`)."""
+        from lmi_sof.gla.regional import evaluate
+
+        return evaluate(self, G, sensors=sensors, **options)
+
+
+def _check_load_weights(weights: dict, names) -> None:
+    """Unknown outputs or negative / non-finite weights raise ``LoadWeightError``."""
+    from lmi_sof.gla.errors import LoadWeightError
+
+    loads = [s for s in names if not s.startswith("delta_")]
+    bad = [k for k in weights if k not in loads]
+    if bad:
+        raise LoadWeightError(f"load_weights names unknown output(s) {bad}; weightable "
+                              f"outputs: {loads}")
+    neg = {k: v for k, v in weights.items() if not (np.isfinite(v) and v >= 0)}
+    if neg:
+        raise LoadWeightError(f"load_weights must be finite and >= 0, got {neg}")
 
 
 def _fits(gafs: GAFSet, im: int, keep: np.ndarray, *, aero: str, n_lags: int,
@@ -302,6 +406,14 @@ def _fits(gafs: GAFSet, im: int, keep: np.ndarray, *, aero: str, n_lags: int,
         # (w, w') only: the von Kármán filter gives w' but not w''
         fg = [fit_quasi_steady(Qg[:, :, z:z + 1], k, k_max=k_qs, n_poly=2)
               for z in range(Qg.shape[2])]
+    elif gust_poly == 1:
+        # the whole gust column (all receiving panels, gust reference x0) as one rational term
+        # per gust input, each with its exact zone delay: the HT forces have an undelayed part
+        # (wing circulation) and a delayed one (HT gust, wing wake) that no single-zone fit has
+        zones = gafs.zones
+        d = (np.asarray(zones.x_ref) - zones.x0) / gafs.b_ref
+        tot = (Qg * np.exp(-1j * k[:, None, None] * d[None, None])).sum(axis=2)
+        fg = fit_delayed_roger(tot[:, :, None], k, default_lags(max(n_lags, 4)), d)
     else:
         gb = default_lags(max(n_lags, 4))
         fg = [fit_roger(Qg[:, :, z:z + 1], k, gb, n_poly=gust_poly, match_slope=gust_poly >= 2)
@@ -382,7 +494,7 @@ def aircraft(mach: float = 0.71, q: float = 1.282e4, *, aero: str = "roger",
 
 
 def _design_plant(s: AeroelasticSystem, delays, *, sigma, velocity, pade_order,
-                  zone_names) -> Plant:
+                  zone_names, measurements=MEASUREMENTS, performance=PERFORMANCE) -> Plant:
     """Cascade: white noise -> von Kármán -> (w, w') wing zone -> Padé -> (w, w') HT zone."""
     vk = von_karman_filter(sigma=sigma, velocity=velocity)
     # map each gust input of s to a linear function of [filter states, pade states, noise]
@@ -426,12 +538,12 @@ def _design_plant(s: AeroelasticSystem, delays, *, sigma, velocity, pade_order,
     Bu = np.vstack([s.Bu, np.zeros((n_ext, 2))])
     C = np.hstack([s.C, s.Dg @ Cg])
     D = s.Dg @ Dg
-    yi = [s.output_names.index(nm) for nm in MEASUREMENTS]
-    zi = [s.output_names.index(nm) for nm in PERFORMANCE]
+    yi = [s.output_names.index(nm) for nm in measurements]
+    zi = [s.output_names.index(nm) for nm in performance]
     names = s.state_names + [f"vk{i}" for i in range(nf)] + [f"pade{i}" for i in range(npd)]
     return Plant(A=A, Bu=Bu, Bd=Bd, Cy=C[yi], Dyd=D[yi], Cz=C[zi], Dzd=D[zi],
                  state_names=names, control_names=s.control_names,
-                 disturbance_names=("turbulence",), measurement_names=MEASUREMENTS,
-                 performance_names=PERFORMANCE,
+                 disturbance_names=("turbulence",), measurement_names=measurements,
+                 performance_names=performance,
                  meta={"model": "GRA-like", "gust": "von Karman L=762 m", "sigma": sigma,
                        "velocity": velocity})

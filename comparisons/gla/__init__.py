@@ -1,0 +1,1 @@
+"""The gust-load-alleviation study (``python -m comparisons.gla.study``) and data tools."""

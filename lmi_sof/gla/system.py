@@ -1,0 +1,147 @@
+"""One open-loop description of an aircraft for GLA design and evaluation.
+
+A :class:`Channel` is a linear system with controls ``u``, exogenous inputs ``w``, a list of
+physical outputs (loads, accelerations, surface deflections and rates, ...) and the measurements
+fed back (``u = -G y``). A :class:`GLASystem` holds two channels of the same aircraft:
+
+* ``gust`` -- ``w`` = the raw gust velocities the aerodynamics receives (m/s and their time
+  derivatives, per gust zone), driven by :attr:`GLASystem.gust_signal` for a 1-cos gust;
+* ``turbulence`` -- ``w = [n_turb, n_1, ..., n_p]``: unit white noise into the von Kármán filter
+  (sigma 1 m/s) and the unit white sensor noises.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..errors import ShapeError
+
+__all__ = ["Channel", "FlightPoint", "Limits", "GLASystem"]
+
+
+@dataclass(frozen=True)
+class Channel:
+    """``x' = A x + Bu u + Bw w``, ``out = C x + Du u + Dw w``, ``y = Cy x + Dyu u + Dyw w``."""
+
+    A: np.ndarray
+    Bu: np.ndarray
+    Bw: np.ndarray
+    C: np.ndarray
+    Du: np.ndarray
+    Dw: np.ndarray
+    Cy: np.ndarray
+    Dyu: np.ndarray
+    Dyw: np.ndarray
+    output_names: tuple
+    measurement_names: tuple
+    input_names: tuple
+
+    @property
+    def n(self) -> int:
+        """Number of states."""
+        return self.A.shape[0]
+
+    def rows(self, names) -> list[int]:
+        """Indices of the named outputs."""
+        idx = {s: i for i, s in enumerate(self.output_names)}
+        return [idx[s] for s in names]
+
+    def closed_loop(self, G: np.ndarray | None):
+        """``(A, Bw, C, Dw)`` of the loop ``u = -G y`` (the outputs see ``u`` through ``Du``).
+
+        Raises
+        ------
+        ShapeError
+            ``G`` is not ``m x p``.
+        """
+        if G is None:
+            return self.A, self.Bw, self.C, self.Dw
+        G = np.asarray(G, float)
+        m, p = self.Bu.shape[1], self.Cy.shape[0]
+        if G.shape != (m, p):
+            raise ShapeError("G", (m, p), G.shape, "u = -G y on " + ", ".join(
+                self.measurement_names))
+        # u = -G (Cy x + Dyu u + Dyw w)  =>  u = -K (Cy x + Dyw w),  K = (I + G Dyu)^-1 G
+        K = np.linalg.solve(np.eye(m) + G @ self.Dyu, G)
+        Kx, Kw = K @ self.Cy, K @ self.Dyw
+        return (self.A - self.Bu @ Kx, self.Bw - self.Bu @ Kw, self.C - self.Du @ Kx,
+                self.Dw - self.Du @ Kw)
+
+
+@dataclass(frozen=True)
+class FlightPoint:
+    """Flight condition: Mach, true air speed (m/s), density (kg/m^3), ISA altitude (m)."""
+
+    mach: float
+    velocity: float
+    rho: float
+    altitude: float
+
+    @property
+    def q_dyn(self) -> float:
+        """Dynamic pressure (Pa)."""
+        return 0.5 * self.rho * self.velocity ** 2
+
+    def label(self) -> str:
+        """Short text."""
+        return f"M {self.mach:.2f}, q {self.q_dyn:.0f} Pa, h {self.altitude:.0f} m"
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Deflection and rate limits per surface (units of the outputs: rad or deg)."""
+
+    deflection: dict
+    rate: dict
+    unit: str
+    source: str = ""
+
+    def items(self):
+        """``(output name, limit)`` for every limited signal."""
+        return [*self.deflection.items(), *self.rate.items()]
+
+
+@dataclass
+class GLASystem:
+    """An aircraft at one flight point, ready for GLA design and evaluation.
+
+    Attributes
+    ----------
+    name : str
+    flight : FlightPoint
+    gust, turbulence : Channel
+    gust_signal : callable
+        ``gust_signal(t, gust_length, amplitude) -> (nt, n_w)`` inputs of :attr:`gust`.
+    loads : tuple of str
+        The load outputs reported (first: the one the design is judged on, WRBM).
+    comfort : tuple of str
+        Acceleration outputs for comfort.
+    limits : Limits
+    sensor_set : str
+        Name of the sensor set in the loop.
+    mass : MassCase
+        For ``F_g``.
+    dt : float
+        Sampling step for the time simulations (s), fine enough for the model's fastest mode.
+    """
+
+    name: str
+    flight: FlightPoint
+    gust: Channel
+    turbulence: Channel
+    gust_signal: Callable
+    loads: tuple
+    comfort: tuple
+    limits: Limits
+    sensor_set: str
+    mass: object
+    dt: float = 0.002
+    units: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
+
+    def with_(self, **changes) -> GLASystem:
+        """A copy with some fields replaced."""
+        return replace(self, **changes)
