@@ -26,6 +26,8 @@ class Status(str, Enum):
     SOLVER_ERROR = "solver_error"            # an external solver failed
     UNCERTIFIED = "uncertified"              # an SDP answer failed the numpy re-check
     UNSUPPORTED = "unsupported"              # the method cannot handle this problem
+    INFIMUM_NOT_ATTAINED = "infimum_not_attained"  # J approaches its infimum only at the
+    # stability boundary (hidden mode) or as ||G|| -> inf; the result holds the value approached
 
     def __str__(self) -> str:
         return self.value
