@@ -39,9 +39,58 @@ from .errors import (
 )
 from .plant import Plant
 
-__all__ = ["SOFProblem", "GainParametrization"]
+__all__ = ["SOFProblem", "GainParametrization", "ClosedLoop", "closed_loop_weights",
+           "ADMISSIBLE_RTOL"]
 
 _FEED_TOL = 1e-9
+
+#: Tolerance of "G is on the admissible gain set": the distance of ``G`` from the set
+#: (Frobenius), relative to ``max(||G||, ||g0||)``. Projecting onto the set costs a few
+#: ulps (``N`` is orthonormal), so 1e-8 is far above rounding and far below a real
+#: violation (a masked entry set to a value, a gain that breaks D11 - D12 G D21 = 0).
+ADMISSIBLE_RTOL = 1e-8
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """The closed loop of a transformed gain ``G`` (``A_cl = A - B G C``).
+
+    Attributes
+    ----------
+    A_cl : (n, n) ndarray
+    F1 : (r, n) ndarray
+        Performance output map ``C1 - D12 G C``; ``W1 = F1'F1`` weights the state.
+    F3 : (n, q) ndarray
+        Disturbance input map ``B1 - B G D21``; ``W3 = F3 F3'``.
+    """
+
+    A_cl: np.ndarray
+    F1: np.ndarray
+    F3: np.ndarray
+
+    @property
+    def W1(self) -> np.ndarray:
+        """``F1'F1 = Qxx - Qxu G C - C'G'Qxu' + C'G'Quu G C`` (exactly symmetric PSD)."""
+        return self.F1.T @ self.F1
+
+    @property
+    def W3(self) -> np.ndarray:
+        """``F3 F3' = Sxx - B G Syx - Syx'G'B' + B G Syy G'B'`` (exactly symmetric PSD)."""
+        return self.F3 @ self.F3.T
+
+
+def closed_loop_weights(data, G: np.ndarray) -> ClosedLoop:
+    """``A_cl``, ``F1``, ``F3`` (and ``W1``, ``W3``) of the **transformed** gain ``G``.
+
+    ``data`` is anything with the canonical fields ``A, B, C, B1, C1, D12, D21`` (an
+    :class:`SOFProblem` or a scaled copy of its data). The weights are formed as
+    ``F1'F1`` and ``F3 F3'`` (completion of the squares), so they are symmetric
+    positive semidefinite by construction, unlike the expanded four-term sums.
+    """
+    G = np.asarray(G, dtype=float)
+    BG = data.B @ G
+    return ClosedLoop(A_cl=data.A - BG @ data.C, F1=data.C1 - data.D12 @ G @ data.C,
+                      F3=data.B1 - BG @ data.D21)
 
 
 @dataclass(frozen=True)
@@ -81,6 +130,18 @@ class GainParametrization:
     def residual(self, G: np.ndarray) -> float:
         """Distance of ``G`` from the admissible affine set (Frobenius)."""
         return float(np.linalg.norm(self.gain(self.params(G)) - np.asarray(G)))
+
+    def relative_residual(self, G: np.ndarray) -> float:
+        """:meth:`residual` relative to ``max(||G||, ||g0||)`` (0 for ``G = 0`` admissible)."""
+        res = self.residual(G)
+        scale = max(float(np.linalg.norm(G)), float(np.linalg.norm(self.g0)))
+        if res == 0.0:
+            return 0.0
+        return res / scale if scale > 0 else np.inf
+
+    def contains(self, G: np.ndarray) -> bool:
+        """Whether ``G`` is admissible to :data:`ADMISSIBLE_RTOL` (relative)."""
+        return self.relative_residual(G) <= ADMISSIBLE_RTOL
 
 
 @dataclass(frozen=True, eq=False)
@@ -299,9 +360,45 @@ class SOFProblem:
         """Validate a physical gain's shape and finiteness."""
         return as_matrix(name, G, self.gain_shape)
 
+    def is_admissible(self, G_hat) -> bool:
+        """Whether the physical gain respects the mask and the finite-cost condition.
+
+        The one test of the package: distance from the admissible affine set relative
+        to the size of the gain, at most :data:`ADMISSIBLE_RTOL`.
+        """
+        return self.parametrization.contains(self.check_gain(G_hat))
+
+    def check_admissible(self, G_hat, name: str = "G") -> np.ndarray:
+        """:meth:`is_admissible` or a :class:`~lmi_sof.errors.ShapeError` naming the gain."""
+        G_hat = self.check_gain(G_hat, name)
+        rel = self.parametrization.relative_residual(G_hat)
+        if rel > ADMISSIBLE_RTOL:
+            raise ShapeError(name, self.gain_shape, np.shape(G_hat),
+                             f"{name} is off the admissible gain set by {rel:.3g} relative "
+                             f"(> {ADMISSIBLE_RTOL:g}; structure mask zeros or the finite-cost "
+                             "condition D11 - D12 G D21 = 0)")
+        return G_hat
+
+    def closed_loop(self, G_hat: np.ndarray) -> ClosedLoop:
+        """``A_cl``, ``F1``, ``F3``, ``W1``, ``W3`` of a physical gain (see closed_loop_weights)."""
+        return closed_loop_weights(self, self.transformed_gain(G_hat))
+
     def closed_loop_matrix(self, G_hat: np.ndarray) -> np.ndarray:
         """``A - B G C`` with the transformed gain."""
         return self.A - self.B @ self.transformed_gain(G_hat) @ self.C
+
+    def stability(self, G_hat: np.ndarray):
+        """:class:`~lmi_sof.stability.StabilityMargin` of the closed loop of ``G_hat``.
+
+        An ill-posed loop (``I + Ĝ Dyu`` singular) is reported unstable.
+        """
+        from .stability import StabilityMargin, stability_margin
+
+        try:
+            A_cl = self.closed_loop_matrix(G_hat)
+        except NotStabilizingError:
+            return StabilityMargin(np.inf, np.inf, False, False)
+        return stability_margin(A_cl)
 
     def closed_loop_statespace(self, G_hat: np.ndarray):
         """The closed loop from ``w`` to ``z`` as a python-control ``StateSpace``."""

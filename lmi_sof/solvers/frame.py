@@ -24,7 +24,8 @@ counted within the run), ``J`` (cost of the current iterate), ``grad_norm``
 (``||dJ/dtheta||``), ``time`` (seconds since the start, set by ``record``), ``nlyap``,
 ``nsdp`` (cumulative solves), ``bound`` (certified upper bound, LMI methods),
 
-then the method-specific ones declared in ``extra_columns``. A value not given is
+then the method-specific ones declared in ``extra_columns`` or by
+:meth:`RunFrame.add_columns`. A value not given is
 NaN (``None`` for ``phase``). Undeclared keywords raise ``ValueError`` (a programming
 error; inside ``solve`` it becomes ``solver_error``).
 
@@ -116,14 +117,20 @@ class RunFrame:
 
     def record(self, *, phase: str | None = None, iteration: int | None = None,
                J: float = np.nan, grad_norm: float = np.nan, nlyap: float = np.nan,
-               nsdp: float = np.nan, bound: float = np.nan, **extra) -> dict:
-        """Append one history row (``time`` is set here). Returns the row."""
+               nsdp: float = np.nan, bound: float = np.nan, time: float | None = None,
+               **extra) -> dict:
+        """Append one history row. Returns the row.
+
+        ``time`` defaults to :meth:`elapsed` (pass it only when replaying rows recorded
+        elsewhere, in seconds since the frame's start).
+        """
         bad = set(extra) - self._allowed
         if bad:
             raise ValueError(f"history columns {sorted(bad)} were not declared in "
                              f"extra_columns={self.extra_columns}")
         row = {"phase": phase, "iteration": np.nan if iteration is None else iteration,
-               "J": J, "grad_norm": grad_norm, "time": self.elapsed(), "nlyap": nlyap,
+               "J": J, "grad_norm": grad_norm,
+               "time": self.elapsed() if time is None else float(time), "nlyap": nlyap,
                "nsdp": nsdp, "bound": bound}
         row.update(extra)
         self.rows.append(row)

@@ -244,8 +244,44 @@ _LMI_COMMON = (
     OptionInfo("fallback", True, "bool", "Run the alpha-ILMI when the S-variable SDP fails."),
     OptionInfo("cao_max_outer", 10, "int", "Outer iterations of the alpha-ILMI.", low=1),
     OptionInfo("scaling", True, "bool", "State/input/output/weight scaling of the SDP data."),
-    OptionInfo("cert_rtol", 1e-9, "float", "Relative tolerance of J(G) <= bound in the "
-               "numpy re-check.", low=0.0),
+    OptionInfo("cert_rtol", 1e-10, "float", "Relative tolerance of the Cholesky check of the "
+               "Lyapunov inequality (relative to ||P|| ||A_cl|| + ||W1||).", low=0.0),
+    OptionInfo("solver_options", None, "mapping", "Overrides of the pinned solver settings.",
+               nullable=True),
+)
+
+_LMI_ILMI = (
+    OptionInfo("step", "auto", "str", "How each convex step is solved: 'riccati' (exact "
+               "elimination of P, needs D21 = 0), 'sdp' (Clarabel), 'auto' (riccati when "
+               "it applies).", choices=("auto", "riccati", "sdp")),
+    OptionInfo("linearise", "lyapunov", "str", "Linearisation point of the Riccati steps: "
+               "the Lyapunov matrix of the current gain, or the last certificate.",
+               choices=("lyapunov", "certificate")),
+    OptionInfo("accelerate", True, "bool", "Anderson extrapolation of the linearisation "
+               "point (every iterate still a convex-step solution)."),
+    OptionInfo("anderson_depth", 5, "int", "Memory of the Anderson mixing.", low=1),
+    OptionInfo("max_steps", 2000, "int", "Cap on the number of phase-2 convex steps.", low=1),
+    OptionInfo("max_sdp", 300, "int", "Cap on the number of SDPs (phase 1 and SDP steps).",
+               low=1),
+    OptionInfo("tol", 1e-9, "float", "Stop when the certified bound decreased by at most tol "
+               "(relative to the bound) over the last `patience` accepted steps.", low=0.0),
+    OptionInfo("patience", 5, "int", "Accepted steps over which the bound decrease is "
+               "measured.", low=1),
+    TIME_LIMIT,
+    OptionInfo("solver", "CLARABEL", "str", "SDP solver (SCS answers are not certificates).",
+               choices=("CLARABEL", "SCS"), casefold=True),
+    OptionInfo("margin", 1e-8, "float", "Strictness margin of the SDPs (relative to the LMI "
+               "data, scaled coordinates).", low=0.0, low_open=True),
+    OptionInfo("riccati_margin", 1e-12, "float", "Strictness margin of the Riccati steps, "
+               "relative to ||P|| ||A_cl|| + ||W1|| at the start of phase 2.", low=0.0),
+    OptionInfo("inner_tol", 1e-13, "float", "Newton-decrement tolerance of one Riccati "
+               "step (relative to the step objective).", low=0.0, low_open=True),
+    OptionInfo("verbose", False, "bool", "Print one line per convex step."),
+    OptionInfo("fallback", True, "bool", "Run the alpha-ILMI when the S-variable SDP fails."),
+    OptionInfo("cao_max_outer", 10, "int", "Outer iterations of the alpha-ILMI.", low=1),
+    OptionInfo("scaling", True, "bool", "State/input/output/weight scaling of the data."),
+    OptionInfo("cert_rtol", 1e-10, "float", "Relative tolerance of the Cholesky check of the "
+               "Lyapunov inequality (relative to ||P|| ||A_cl|| + ||W1||).", low=0.0),
     OptionInfo("solver_options", None, "mapping", "Overrides of the pinned solver settings.",
                nullable=True),
 )
@@ -264,7 +300,15 @@ _ROWS = (
               OptionInfo("delta", 1e-12, "float", "Eigenvalue floor of the Hessian "
                          "modification, relative to max |lambda|.", low=0.0, high=1.0),
               OptionInfo("continuation", "shift", "str", "'weight' adds a control-weight "
-                         "homotopy after stabilisation.", choices=("shift", "weight"))),
+                         "homotopy after stabilisation.", choices=("shift", "weight")),
+              OptionInfo("starts", "auto", "any", "Random starts of the G0=None search: "
+                         "'auto' (6 for n <= 30, 2 for n <= 150, 0 above) or an integer."),
+              OptionInfo("seed", 0, "int", "Seed of the search's random starts."),
+              OptionInfo("executor", None, "any", "concurrent.futures.Executor running the "
+                         "search's polishes in parallel.", nullable=True),
+              OptionInfo("path", "auto", "str", "Lyapunov solves: 'eigen' coordinates, "
+                         "'schur' form, or 'auto' (eigen for n >= 30 and kappa(V) <= 1e3).",
+                         choices=("auto", "eigen", "schur"))),
         _DESCENT_CAPS),
     MethodInfo(
         "anderson-moore", "lmi_sof.solvers.descent.classic:anderson_moore", "baseline",
@@ -279,18 +323,26 @@ _ROWS = (
     MethodInfo(
         "bfgs", "lmi_sof.solvers.descent.scipy_methods:bfgs", "baseline",
         "scipy BFGS on J with the analytic gradient.",
-        _opts(_tol(1e-8, _STOP_DOC), _maxiter(2000), TIME_LIMIT), _DESCENT_CAPS),
+        # 1e-7, not 1e-8: the Wolfe line search needs a decrease of J it can resolve, and
+        # at r = 1e-8 the predicted relative decrease r^2/2 = 5e-17 is below J's rounding
+        # (HE1-h2: scipy stops with "precision loss" at r = 4.9e-8, J exact to 1e-10)
+        _opts(_tol(1e-7, _STOP_DOC), _maxiter(2000), TIME_LIMIT), _DESCENT_CAPS),
     MethodInfo(
         "trust-exact", "lmi_sof.solvers.descent.scipy_methods:trust_exact", "baseline",
         "scipy trust-exact (More-Sorensen trust region) with the exact Hessian.",
         _opts(_tol(1e-8, _STOP_DOC), _maxiter(500), TIME_LIMIT), _DESCENT_CAPS),
     MethodInfo(
         "ilmi", "lmi_sof.solvers.lmi.ilmi:ilmi", "lmi",
-        "Iterative LMI: LQR, S-variable SDP, convex-concave Riccati SDP steps; every iterate "
-        "certified (bound >= J re-checked in numpy).",
-        _opts(*_LMI_COMMON, OptionInfo("accelerate", True, "bool", "Anderson extrapolation "
-              "and a line search on the SDP fixed-point map (each gain re-certified).")),
-        _LMI_CAPS),
+        "Iterative LMI: LQR, stabilising SOF, then convex-concave steps, every iterate the "
+        "solution of a convex step with its own Cholesky-checked certificate P (steps "
+        "solved exactly by Riccati elimination of P when D21 = 0, as SDPs otherwise).",
+        _opts(*_LMI_ILMI), _LMI_CAPS),
+    MethodInfo(
+        "ilmi-ls", "lmi_sof.solvers.lmi.hybrid:ilmi_ls", "lmi",
+        "Hybrid (SDP-preconditioned descent): convex-concave SDP steps plus Anderson "
+        "extrapolation and a line search on the true J; line-search points are certified "
+        "by their own Lyapunov matrix, not by an SDP.",
+        _opts(*_LMI_COMMON), _LMI_CAPS),
     MethodInfo(
         "ilmi-vk", "lmi_sof.solvers.lmi.ilmi_vk:ilmi_vk", "lmi",
         "The classic P-K alternation after the ilmi initialisation (stalls at "

@@ -1,14 +1,17 @@
-"""Start-gain handling shared by the descent methods."""
+"""What the descent methods share: the start-gain handling, and (re-exported from
+:mod:`~lmi_sof.solvers.descent.loop`) the one stopping rule :func:`stationarity`,
+``sqrt(g' M^-1 g / J) <= tol``, used by every descent and baseline method.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ...errors import ShapeError
 from ...result import Status
 from .continuation import Initialization, find_stabilizing_gain
+from .loop import STOPPING_RULE, stationarity
 
-__all__ = ["start_parameters"]
+__all__ = ["start_parameters", "stationarity", "STOPPING_RULE"]
 
 
 def start_parameters(problem, G0, *, time_limit=None) -> tuple[np.ndarray | None, Initialization]:
@@ -24,11 +27,7 @@ def start_parameters(problem, G0, *, time_limit=None) -> tuple[np.ndarray | None
     """
     param = problem.parametrization
     if G0 is not None:
-        res = param.residual(G0)
-        if res > 1e-8 * max(1.0, float(np.abs(G0).max())):
-            raise ShapeError("G0", problem.gain_shape, np.shape(G0),
-                             f"G0 is off the admissible gain set by {res:.3g} (structure mask "
-                             "zeros or the finite-cost condition D11 - D12 G D21 = 0)")
+        problem.check_admissible(G0, "G0")
         theta = param.params(G0)
         return theta, Initialization(theta, True, Status.CONVERGED, "G0 given")
     init = find_stabilizing_gain(problem, time_limit=time_limit)

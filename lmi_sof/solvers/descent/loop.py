@@ -15,7 +15,7 @@ import numpy as np
 from ...cost import CostModel, CostPoint
 from ...result import Status
 
-__all__ = ["DescentOutcome", "descent"]
+__all__ = ["DescentOutcome", "descent", "stationarity", "STOPPING_RULE"]
 
 # Armijo slack for the full step: near the optimum J (a trace of Lyapunov solutions) is
 # only accurate to about cond * eps relative, so the exact Newton step may not show a
@@ -23,6 +23,84 @@ __all__ = ["DescentOutcome", "descent"]
 _FULL_STEP_SLACK = 1e-12
 # iterations with neither a measurable change of J nor of ||grad J|| before "stalled"
 _NO_PROGRESS = 3
+
+
+#: The stopping rule in words (used in result messages and the documentation).
+STOPPING_RULE = "sqrt(g' M^-1 g / J) <= tol"
+# M is the Gauss-Newton part of the Hessian unless that is this ill-conditioned: then the
+# eigenvalue-modified Hessian |H| (COMPleib problems without control weight and without
+# measurement noise, Quu = Syy = 0, have M = 0)
+_METRIC_COND = 1e8
+# eigenvalue floor of either metric, relative to its largest eigenvalue: gradient noise
+# along directions J does not depend on (curvature at rounding level) is not a reason
+# to keep iterating
+_METRIC_FLOOR = 1e-12
+
+
+def stationarity(model, pt, g: np.ndarray | None = None) -> float:
+    """The stopping measure of every descent method: ``r = sqrt(g' M^-1 g / J)``.
+
+    Parameters
+    ----------
+    model : CostModel
+    pt : CostPoint
+    g : ndarray, optional
+        ``dJ/dθ`` at ``pt`` (computed if not given).
+
+    Returns
+    -------
+    float
+        ``r``; ``inf`` at a non-stabilising point, ``0`` without free parameters.
+
+    Notes
+    -----
+    Every method (Newton, Anderson-Moore, Levine-Athans, BFGS, trust-exact, each
+    continuation stage) stops when ``r <= tol``. ``M`` is the positive semidefinite
+    (Gauss-Newton, Anderson-Moore) part of the Hessian,
+    ``2 (Quu ⊗ CSC' + B'PB ⊗ Syy)`` in ``θ``, when its condition number is below
+    ``1e8``; otherwise the Hessian with its eigenvalues replaced by their absolute
+    values. Eigenvalues of ``M`` are floored at ``1e-12`` of the largest.
+
+    * ``g' M^-1 g`` is the decrease predicted by the quadratic model with curvature
+      ``M`` (times 2): ``r^2`` is that predicted decrease relative to ``J`` and ``r``,
+      to first order, the relative distance of the gain from a stationary point.
+    * **Invariant to scaling the cost**: ``J -> cJ`` scales ``g`` and ``M`` by ``c``.
+      (The former test ``||g|| <= tol max(1, J)`` was absolute for ``J < 1``: with
+      ``Q, R, X0`` scaled by 1e-4 it stopped at the start gain.)
+    * **Invariant to the units of the gains**: a change of parameters ``θ -> Tθ``
+      maps ``g -> T^-T g`` and ``M -> T^-T M T^-1``.
+    * ``M`` costs no Lyapunov solve (it uses the ``P`` and ``S`` of the gradient),
+      so the gradient-only methods apply exactly the same test as Newton; the
+      Hessian is needed only where ``M`` is degenerate (then it is cached on ``pt``).
+    * At a minimiser where ``M`` is near the Hessian ``H``, ``r`` is the relative
+      Newton decrement ``sqrt(g'H^-1 g / J)``.
+
+    ``J = 0`` (only possible with ``g = 0`` inside the stabilising set) gives ``r = 0``.
+    """
+    if not pt.stable:
+        return np.inf
+    g = model.grad(pt) if g is None else np.asarray(g, dtype=float)
+    if g.size == 0:
+        return 0.0
+    if not np.all(np.isfinite(g)):
+        return np.inf
+    lam, V = np.linalg.eigh(_sym(model.gauss_newton_part(pt)))
+    if not lam[-1] > 0 or lam[0] < lam[-1] / _METRIC_COND:
+        lam, V = np.linalg.eigh(_sym(model.hess(pt)))
+        lam = np.abs(lam)
+    top = float(np.max(lam, initial=0.0))
+    if not top > 0:
+        return 0.0 if not np.any(g) else np.inf
+    lam = np.maximum(lam, _METRIC_FLOOR * top)
+    dec = float(np.sum((V.T @ g) ** 2 / lam))
+    J = float(pt.J)
+    if J <= 0:
+        return 0.0 if dec == 0 else np.inf
+    return float(np.sqrt(dec / J))
+
+
+def _sym(M: np.ndarray) -> np.ndarray:
+    return 0.5 * (M + M.T)
 
 
 @dataclass
@@ -73,7 +151,7 @@ def descent(
     direction : callable
         ``direction(point, grad) -> Direction``.
     tol : float
-        Stop when ``||∇J|| <= tol * max(1, J)``.
+        Stop when :func:`stationarity` ``<= tol`` (relative, invariant to scaling the cost).
     line_search : bool
         ``False``: take the full step and stop with ``destabilized`` if it leaves
         the stabilising set (the unsafeguarded Levine-Athans iteration).
@@ -102,13 +180,16 @@ def descent(
         else:
             stuck = 0
         last_J, last_gn = pt.J, gn
-        hist.append({"stage": stage, "iter": k, "J": pt.J, "grad_norm": gn, "step": step_t,
+        r = stationarity(model, pt, g)
+        hist.append({"stage": stage, "iter": k, "J": pt.J, "grad_norm": gn,
+                     "stationarity": r, "step": step_t,
                      "step_norm": step_norm, "lam_min": info.lam_min, "modified": info.modified,
                      "abscissa": pt.abscissa, "time": time.perf_counter() - t0,
                      "nlyap": model.nlyap, "nfev": model.nfev})
-        if gn <= tol * max(1.0, pt.J):
+        if r <= tol:
             return DescentOutcome(theta, pt, Status.CONVERGED,
-                                  f"||grad J|| = {gn:.3g} <= tol * max(1, J)", k, hist)
+                                  f"stationary: {r:.3g} <= tol = {tol:g} "
+                                  f"(rule {STOPPING_RULE})", k, hist)
         if stuck >= _NO_PROGRESS:
             return DescentOutcome(theta, pt, Status.STALLED,
                                   f"precision limit: J has not changed measurably in "
@@ -117,7 +198,7 @@ def descent(
         if k >= maxiter:
             return DescentOutcome(theta, pt, Status.MAX_ITERATIONS,
                                   f"{maxiter} iterations reached (||grad J|| = {gn:.3g})", k, hist)
-        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+        if time_limit is not None and time.perf_counter() - t0 >= time_limit:
             return DescentOutcome(theta, pt, Status.TIME_LIMIT,
                                   f"time limit {time_limit:g} s reached", k, hist)
         info = direction(pt, g)

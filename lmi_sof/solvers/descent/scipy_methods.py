@@ -1,34 +1,49 @@
-"""scipy.optimize baselines: BFGS with the analytic gradient, trust-exact with our Hessian."""
+"""scipy.optimize baselines: BFGS with the analytic gradient, trust-exact with our Hessian.
+
+Both stop on the rule every descent method uses (``loop.stationarity <= tol``, checked
+in scipy's callback), not on scipy's own ``gtol`` (an absolute inf-norm of the gradient).
+"""
 
 from __future__ import annotations
-
-import time
 
 import numpy as np
 from scipy.optimize import minimize
 
 from ...cost import CostModel
-from ...result import SOFResult, Status, make_result
-from .. import register
+from ...result import SOFResult, Status
+from ..frame import RunFrame
 from .common import start_parameters
+from .driver import replay
+from .loop import STOPPING_RULE, stationarity
 
 __all__ = ["bfgs", "trust_exact"]
 
+#: History columns of the scipy methods besides the common ones.
+SCIPY_COLUMNS = ("stage", "stationarity", "abscissa", "nfev")
 
-def _run_scipy(problem, G0, *, method: str, scipy_method: str, tol: float, maxiter: int,
-               time_limit: float | None, use_hessian: bool) -> SOFResult:
-    t0 = time.perf_counter()
-    theta0, init = start_parameters(problem, G0, time_limit=time_limit)
-    info = {"continuation": init.stages, "continuation_iterations": init.nit,
-            "scipy_method": scipy_method}
+
+def _run_scipy(problem, G0, *, frame: RunFrame, scipy_method: str, tol: float, maxiter: int,
+               use_hessian: bool) -> SOFResult:
+    frame.add_columns(*SCIPY_COLUMNS, "step", "step_norm", "lam_min", "modified")
+    frame.info["scipy_method"] = scipy_method
+    if frame.expired():
+        return frame.finish(G=G0, status=Status.TIME_LIMIT, message=frame.time_limit_message(),
+                            nit=0)
+    theta0, init = start_parameters(problem, G0, time_limit=frame.remaining())
+    replay(frame, init.history, "continuation")
+    frame.info.update(continuation=init.stages, continuation_iterations=init.nit)
     if theta0 is None:
-        return make_result(problem=problem, method=method, G=None, J=np.inf,
-                           status=init.status, message=init.message, nit=0, history=[],
-                           time=time.perf_counter() - t0, G0=G0, info=info)
+        return frame.finish(G=None, status=init.status, message=init.message, nit=0)
     model = CostModel(problem)
-    start = time.perf_counter()
-    history: list = []
-    big = None  # scipy's line searches cannot use inf: an unstable trial gets a large finite J
+    frame.info["first_stabilizing_gain"] = problem.parametrization.gain(theta0)
+    first = model.point_theta(theta0)
+    if not first.stable:
+        return frame.finish(G=None, status=Status.NOT_STABILIZING,
+                            message=f"G0 does not stabilise (abscissa {first.abscissa:.4g})",
+                            nit=0)
+    # scipy's line searches cannot use inf: an unstable trial gets a large finite J,
+    # relative to the start so that it means the same at any scaling of the cost
+    big = 1e6 * max(abs(first.J), np.finfo(float).tiny)
 
     def fun(theta):
         pt = model.point_theta(theta)
@@ -40,41 +55,40 @@ def _run_scipy(problem, G0, *, method: str, scipy_method: str, tol: float, maxit
         pt = model.point_theta(theta)
         return model.hess(pt) if pt.stable else np.eye(theta.size)
 
-    first = model.point_theta(theta0)
-    if not first.stable:
-        return make_result(problem=problem, method=method, G=None, J=np.inf,
-                           status=Status.NOT_STABILIZING,
-                           message=f"G0 does not stabilise (abscissa {first.abscissa:.4g})",
-                           nit=0, history=[], time=time.perf_counter() - t0, G0=G0, info=info)
-    big = 1e6 * max(1.0, abs(first.J))
-    state = {"status": Status.MAX_ITERATIONS, "message": f"{maxiter} iterations reached"}
+    state = {"status": Status.MAX_ITERATIONS, "message": f"{maxiter} iterations reached",
+             "k": 0}
 
     def record(theta):
         pt = model.point_theta(theta)
-        gn = float(np.linalg.norm(model.grad(pt))) if pt.stable else np.inf
-        history.append({"iter": len(history), "J": pt.J, "grad_norm": gn,
-                        "abscissa": pt.abscissa, "time": time.perf_counter() - start,
-                        "nlyap": model.nlyap, "nfev": model.nfev})
-        return pt, gn
+        g = model.grad(pt) if pt.stable else None
+        gn = float(np.linalg.norm(g)) if g is not None else np.inf
+        r = stationarity(model, pt, g)
+        frame.record(phase="main", iteration=state["k"], J=pt.J, grad_norm=gn,
+                     nlyap=model.nlyap, stationarity=r, abscissa=pt.abscissa,
+                     nfev=model.nfev)
+        state["k"] += 1
+        return pt, r
 
     def callback(intermediate_result):
-        pt, gn = record(intermediate_result.x)
-        # the same stopping rule as every other method, not scipy's own gtol
-        if pt.stable and gn <= tol * max(1.0, pt.J):
+        pt, r = record(intermediate_result.x)
+        if pt.stable and r <= tol:
             state.update(status=Status.CONVERGED,
-                         message=f"||grad J|| = {gn:.3g} <= tol * max(1, J)")
+                         message=f"stationary: {r:.3g} <= tol = {tol:g} (rule {STOPPING_RULE})")
             raise StopIteration
-        if time_limit is not None and time.perf_counter() - t0 > time_limit:
-            state.update(status=Status.TIME_LIMIT, message=f"time limit {time_limit:g} s")
+        if frame.expired():
+            state.update(status=Status.TIME_LIMIT, message=frame.time_limit_message())
             raise StopIteration
 
-    pt0, gn0 = record(theta0)
-    if gn0 <= tol * max(1.0, pt0.J):
-        state.update(status=Status.CONVERGED, message="start already stationary")
+    _, r0 = record(theta0)
+    if r0 <= tol:
+        state.update(status=Status.CONVERGED,
+                     message=f"the start is stationary: {r0:.3g} <= tol = {tol:g}")
+        theta = theta0
+    elif maxiter == 0:
         theta = theta0
     else:
-        # our callback stops on the common rule; scipy's own gtol test is an inf-norm
-        options = {"maxiter": maxiter, "gtol": 1e-300}
+        # scipy's own gtol test is an absolute inf-norm: disabled, our callback stops
+        options = {"maxiter": maxiter, "gtol": 0.0}
         res = minimize(fun, theta0, jac=True, hess=hess if use_hessian else None,
                        method=scipy_method, callback=callback, options=options)
         theta = res.x
@@ -83,30 +97,32 @@ def _run_scipy(problem, G0, *, method: str, scipy_method: str, tol: float, maxit
     pt = model.point_theta(theta)
     if not pt.stable:
         state.update(status=Status.DESTABILIZED, message="scipy ended at an unstable gain")
-    return make_result(
-        problem=problem, method=method,
+    return frame.finish(
         G=problem.parametrization.gain(theta) if pt.stable else None, J=pt.J,
-        status=state["status"], message=state["message"], nit=len(history) - 1,
-        history=history, time=time.perf_counter() - t0, x=theta,
-        jac=model.grad(pt) if pt.stable else None, nfev=model.nfev, nlyap=model.nlyap,
-        G0=G0, info=info)
+        status=state["status"], message=state["message"], nit=state["k"] - 1, x=theta,
+        jac=model.grad(pt) if pt.stable else None, nfev=model.nfev, nlyap=model.nlyap)
 
 
-@register("bfgs")
-def bfgs(problem, G0=None, *, tol: float = 1e-8, maxiter: int = 2000,
-         time_limit: float | None = None) -> SOFResult:
+def _frame(problem, G0, frame, method, time_limit):
+    return frame if frame is not None else RunFrame(problem, method=method, G0=G0,
+                                                    time_limit=time_limit)
+
+
+def bfgs(problem, G0=None, *, frame: RunFrame | None = None, tol: float = 1e-7,
+         maxiter: int = 2000, time_limit: float | None = None) -> SOFResult:
     """scipy BFGS on ``J(θ)`` with the analytic gradient (Schur-reused Lyapunov solves).
 
     Unstable trial points get a large finite cost so scipy's Wolfe search backs
-    off; stops on the same rule as Newton, ``||∇J|| <= tol max(1, J)``.
+    off; stops on the rule of every descent method (``loop.stationarity <= tol``;
+    default 1e-7: its Wolfe search cannot resolve the decrease left at 1e-8).
+    ``time_limit`` is used only without a ``frame`` (a direct call).
     """
-    return _run_scipy(problem, G0, method="bfgs", scipy_method="BFGS", tol=tol,
-                      maxiter=maxiter, time_limit=time_limit, use_hessian=False)
+    return _run_scipy(problem, G0, frame=_frame(problem, G0, frame, "bfgs", time_limit),
+                      scipy_method="BFGS", tol=tol, maxiter=maxiter, use_hessian=False)
 
 
-@register("trust-exact")
-def trust_exact(problem, G0=None, *, tol: float = 1e-8, maxiter: int = 500,
-                time_limit: float | None = None) -> SOFResult:
+def trust_exact(problem, G0=None, *, frame: RunFrame | None = None, tol: float = 1e-8,
+                maxiter: int = 500, time_limit: float | None = None) -> SOFResult:
     """scipy ``trust-exact`` (Moré-Sorensen trust region) with our exact Hessian."""
-    return _run_scipy(problem, G0, method="trust-exact", scipy_method="trust-exact", tol=tol,
-                      maxiter=maxiter, time_limit=time_limit, use_hessian=True)
+    return _run_scipy(problem, G0, frame=_frame(problem, G0, frame, "trust-exact", time_limit),
+                      scipy_method="trust-exact", tol=tol, maxiter=maxiter, use_hessian=True)
