@@ -1,49 +1,186 @@
-"""Newton-LQ: exact Hessian, eigenvalue modification, stability-preserving line search."""
+"""Newton-LQ: exact Hessian, eigenvalue modification, stability-preserving line search.
+
+With a start gain ``G0`` Newton is a local method. Without one it is a search: a
+portfolio of starts (:mod:`~lmi_sof.solvers.descent.search`), each polished by Newton,
+the best minimum returned and every distinct minimum reported. The first stabilising
+gain comes from :func:`~lmi_sof.solvers.descent.stabilize.stabilize` (shift homotopy,
+then spectral-abscissa minimisation). A descent that heads for the stability boundary
+or for ``||G|| -> inf`` ends with status ``infimum_not_attained``
+(:mod:`~lmi_sof.solvers.descent.infimum`).
+"""
 
 from __future__ import annotations
 
-from ...result import SOFResult
-from .. import register
-from .directions import anderson_moore_direction, newton_direction
-from .driver import run_descent_method
+import numpy as np
+
+from ...cost import CostModel
+from ...result import SOFResult, Status
+from .common import start_parameters
+from .continuation import weight_continuation
+from .infimum import diagnose
+from .search import Polished, polish, search
 
 __all__ = ["newton"]
 
+_COLUMNS = ("start", "step", "step_norm", "lam_min", "modified", "abscissa", "nfev",
+            "stationarity")
 
-@register("newton")
-def newton(problem, G0=None, *, tol: float = 1e-8, maxiter: int = 100,
-           time_limit: float | None = None, delta: float = 1e-12,
-           continuation: str = "shift") -> SOFResult:
-    """Newton's method on ``J(θ)`` with the analytic Hessian.
+
+def _record(frame, pol: Polished, phase: str, offset: int = 0) -> None:
+    for h in pol.history:
+        frame.record(phase=phase, iteration=offset + int(h.get("iter", 0)), J=h.get("J"),
+                     grad_norm=h.get("grad_norm"), nlyap=h.get("nlyap"), start=pol.label,
+                     step=h.get("step"), step_norm=h.get("step_norm"),
+                     lam_min=h.get("lam_min"), modified=h.get("modified"),
+                     abscissa=h.get("abscissa"), nfev=h.get("nfev"),
+                     stationarity=h.get("stationarity", np.nan))
+
+
+def _no_disturbance(problem) -> str | None:
+    """Why ``J = 0`` for every stabilising gain, or ``None``."""
+    if not np.any(problem.B1) and not np.any(problem.D21):
+        return "no disturbance enters the loop (B1 = 0 and D21 = 0)"
+    if not np.any(problem.C1) and not np.any(problem.D12):
+        return "the performance output is identically zero (C1 = 0 and D12 = 0)"
+    return None
+
+
+def _finish(problem, frame, pol: Polished, *, info: dict, theta_start) -> SOFResult:
+    model = CostModel(problem)
+    pt = model.point_theta(pol.theta)
+    status, message = pol.status, pol.message
+    G = problem.parametrization.gain(pol.theta) if pt.stable else None
+    cert, dec, lam = pol.certified, pol.decrement, pol.hess_min_eig
+    info.update(certified_local_minimum=bool(cert), newton_decrement=dec,
+                hessian_min_eig=lam)
+    if pt.stable:
+        diag = diagnose(problem, pol.theta, J=pt.J, grad=model.grad(pt),
+                        theta_start=theta_start)
+        info["infimum"] = {"not_attained": diag.not_attained, "kind": diag.kind,
+                           "value": diag.value, **diag.details}
+        if diag.not_attained and not cert:
+            status, message = Status.INFIMUM_NOT_ATTAINED, f"{diag.message} ({message})"
+    return frame.finish(G=G, status=status, message=message, nit=pol.nit, x=pol.theta,
+                        jac=model.grad(pt) if pt.stable else None, nfev=pol.nfev,
+                        nlyap=pol.nlyap, info=info, J=pol.J)
+
+
+def newton(problem, G0=None, *, frame, tol: float = 1e-8, maxiter: int = 100,
+           delta: float = 1e-12, continuation: str = "shift", starts="auto", seed: int = 0,
+           executor=None, path: str = "auto") -> SOFResult:
+    """Newton's method on ``J(θ)`` with the analytic Hessian; a multi-start search without ``G0``.
 
     Parameters
     ----------
     problem : SOFProblem
     G0 : (m, p) array_like, optional
-        Stabilising start; without it the shift homotopy finds one.
+        Stabilising start: Newton runs locally from it. Without it: the start portfolio
+        of :func:`~lmi_sof.solvers.descent.search.search`, best minimum returned.
+    frame : RunFrame
+        Budget and history (``time_limit`` lives there).
     tol : float
-        Stop when ``||∇J|| <= tol * max(1, J)``.
+        Common stopping rule ``sqrt(g' M^-1 g / J) <= tol``.
     maxiter : int
-        Newton iterations after the first stabilising gain (0 returns that gain).
-    time_limit : float, optional
-        Seconds.
+        Newton iterations per start after its first stabilising gain (0 returns that gain).
     delta : float
         Eigenvalue floor of the Hessian modification, relative to ``max |λ|``.
     continuation : {"shift", "weight"}
-        ``"weight"`` adds a control-weight homotopy after stabilisation.
+        ``"weight"``: a control-weight homotopy from the first stabilising gain, then one
+        Newton run (no multi-start).
+    starts : "auto" or int
+        Random starts of the search (``"auto"``: 6 for ``n <= 30``, 2 for ``n <= 150``,
+        none above).
+    seed : int
+        Seed of the random starts; the search is reproducible for a given seed.
+    executor : concurrent.futures.Executor, optional
+        Runs the search's polishes in parallel.
+    path : {"auto", "eigen", "schur"}
+        Lyapunov solves in eigen coordinates (well-conditioned eigenvectors, ``n >= 30``)
+        or on the real Schur form.
 
     Notes
     -----
-    Each iteration: one real Schur form of ``A_cl``; 2 Lyapunov solves for
-    ``J`` and ``∇J``; ``k`` triangular solves for the full Hessian (``k`` free
-    gain entries); an eigen-decomposition of the ``k x k`` Hessian whose
-    negative or tiny eigenvalues are replaced by ``max(|λ|, δ λ_max)``; Armijo
-    backtracking on ``J`` where an unstable trial counts as ``J = inf``. If that
-    fails, the Anderson-Moore direction is tried before giving up (``stalled``).
-    The history records ``J``, ``grad_norm``, ``step``, ``lam_min`` (smallest
-    Hessian eigenvalue), ``modified``, ``abscissa``, ``time`` and ``nlyap``.
+    Each iteration: one factorisation of ``A_cl`` (eigendecomposition, or real Schur form
+    when the eigenvectors are ill conditioned); the cost solve for ``J``, the covariance
+    solve for ``∇J``; ``k`` cheap solves for the full Hessian (``k`` free gain entries);
+    an eigen-decomposition of the ``k x k`` Hessian whose negative or tiny eigenvalues are
+    replaced by ``max(|λ|, δ λ_max)``; Armijo backtracking on ``J`` where an unstable
+    trial counts as ``J = inf``, the Anderson-Moore direction as fallback.
+
+    ``info`` holds ``certified_local_minimum`` (Hessian positive definite by Cholesky and
+    Newton decrement ``sqrt(g'H^-1 g / J) <= tol``), ``newton_decrement``,
+    ``hessian_min_eig``, ``search`` (starts tried, distinct minima with their costs and
+    the starts that found them) and ``infimum`` (the not-attained diagnosis).
     """
-    return run_descent_method(problem, G0, method="newton",
-                              make_direction=lambda m: newton_direction(m, delta=delta),
-                              make_fallback=anderson_moore_direction, tol=tol, maxiter=maxiter,
-                              time_limit=time_limit, continuation=continuation)
+    frame.add_columns(*_COLUMNS)
+    info: dict = {}
+    if G0 is not None or continuation == "weight":
+        if G0 is not None:
+            theta0, init = start_parameters(problem, G0)
+            info.update(continuation=[], continuation_iterations=0, continuation_message="G0")
+            label = "G0"
+        else:
+            from .stabilize import stabilize
+
+            st = stabilize(problem, time_limit=frame.remaining(), seed=seed)
+            info.update(continuation=st.continuation_stages, continuation_iterations=st.nit,
+                        continuation_message=st.message, stabilization_method=st.method)
+            if not st.success:
+                return frame.finish(G=None, status=st.status, message=st.message, nit=0,
+                                    info=dict(info, best_abscissa=st.abscissa))
+            theta0, label = st.theta, "continuation"
+        if continuation == "weight":
+            wc = weight_continuation(problem, theta0, time_limit=frame.remaining())
+            info["weight_stages"] = wc.stages
+            info["continuation_iterations"] += wc.nit
+            if wc.success:
+                theta0 = wc.theta
+        pt0 = CostModel(problem).point_theta(theta0)
+        if not pt0.stable:
+            return frame.finish(G=None, status=Status.NOT_STABILIZING,
+                                message="G0 does not stabilise the closed loop (spectral "
+                                        f"abscissa {pt0.abscissa:.4g})", nit=0, info=info)
+        pol = polish(problem, theta0, label=label, tol=tol, maxiter=maxiter, delta=delta,
+                     time_limit=frame.remaining(), path=path)
+        _record(frame, pol, "main")
+        info["first_stabilizing_gain"] = problem.parametrization.gain(theta0)
+        return _finish(problem, frame, pol, info=info, theta_start=theta0)
+
+    why_zero = _no_disturbance(problem)
+    if why_zero is not None:
+        from .stabilize import stabilize
+
+        st = stabilize(problem, time_limit=frame.remaining(), seed=seed)
+        info.update(continuation=st.continuation_stages, continuation_iterations=st.nit,
+                    continuation_message=st.message, stabilization_method=st.method,
+                    cost_identically_zero=why_zero)
+        if not st.success:
+            return frame.finish(G=None, status=st.status, message=st.message, nit=0,
+                                info=dict(info, best_abscissa=st.abscissa))
+        return frame.finish(G=st.G, status=Status.CONVERGED,
+                            message=f"J = 0 for every stabilising gain: {why_zero}; returned "
+                                    f"the stabilising gain found by {st.method} (abscissa "
+                                    f"{st.abscissa:.4g})", nit=0, x=st.theta, info=info)
+
+    out = search(problem, tol=tol, maxiter=maxiter, delta=delta, starts=starts, seed=seed,
+                 time_limit=frame.remaining(), executor=executor, path=path)
+    st = out.stabilization
+    info.update(continuation=st.continuation_stages, continuation_iterations=st.nit,
+                continuation_message=st.message, stabilization_method=st.method)
+    if out.best is None:
+        status = st.status if not st.success else Status.NO_STABILIZING_GAIN
+        msg = st.message if not st.success else "no start of the portfolio stabilises"
+        return frame.finish(G=None, status=status, message=msg, nit=0,
+                            info=dict(info, best_abscissa=st.abscissa,
+                                      search={"starts": out.starts}))
+    best = out.best
+    info["search"] = {
+        "starts": out.starts,
+        "minima": [{k: v for k, v in m.items() if k != "G"} for m in out.minima],
+        "minima_gains": [m["G"] for m in out.minima],
+        "n_minima": len(out.minima),
+        "best_start": best.label,
+    }
+    info["first_stabilizing_gain"] = problem.parametrization.gain(best.theta0)
+    _record(frame, best, "main")
+    return _finish(problem, frame, best, info=info, theta_start=best.theta0)
