@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import NonFiniteError, ShapeError, WeightError
+from .errors import InputTypeError, NonFiniteError, OptionError, ShapeError, WeightError
 
 
 def as_matrix(name: str, value, shape: tuple, *, default_zero: bool = False) -> np.ndarray:
@@ -18,8 +18,18 @@ def as_matrix(name: str, value, shape: tuple, *, default_zero: bool = False) -> 
         if default_zero and None not in shape:
             return np.zeros(shape)
         raise ShapeError(name, shape, (), "missing")
-    arr = np.asarray(value)
-    if arr.dtype == object or not np.issubdtype(arr.dtype, np.number):
+    if type(value).__name__ == "TransferFunction" or (hasattr(value, "num")
+                                                       and hasattr(value, "den")):
+        raise InputTypeError(f"matrix {name!r}: got a transfer function; a state-space "
+                             "matrix is needed (convert with control.ss(...) first)")
+    try:
+        arr = np.asarray(value)
+    except ValueError:  # ragged nested lists (numpy >= 1.24 refuses them)
+        raise ShapeError(name, shape, (), "a ragged nested list: rows of unequal length") from None
+    if arr.dtype == object:
+        raise ShapeError(name, shape, np.shape(arr),
+                         "not a numeric matrix (rows of unequal length or non-numbers)")
+    if not np.issubdtype(arr.dtype, np.number):
         raise ShapeError(name, shape, np.shape(arr), "not a numeric matrix")
     if np.iscomplexobj(arr):
         if np.any(np.imag(arr) != 0):
@@ -46,18 +56,24 @@ def as_matrix(name: str, value, shape: tuple, *, default_zero: bool = False) -> 
 
 
 def check_psd(name: str, M: np.ndarray, *, strict: bool = False, rtol: float = 1e-10) -> np.ndarray:
-    """Symmetrise ``M`` and check it is positive semidefinite (definite if ``strict``)."""
+    """Symmetrise ``M`` and check it is positive semidefinite (definite if ``strict``).
+
+    Thresholds are relative to the size of ``M`` (largest entry for the symmetry,
+    largest eigenvalue for the definiteness): definite means ``λ_min > rtol λ_max``.
+    """
     if M.shape[0] != M.shape[1]:
         raise ShapeError(name, (M.shape[0], M.shape[0]), M.shape, "a square matrix is needed")
+    # relative to the size of M: a weight has units, so no absolute threshold
     asym = np.max(np.abs(M - M.T), initial=0.0)
-    scale = max(1.0, np.max(np.abs(M), initial=0.0))
+    scale = np.max(np.abs(M), initial=0.0)
     if asym > 1e-8 * scale:
         raise WeightError(f"matrix {name!r} is not symmetric (max |M - M'| = {asym:.3g})")
     M = 0.5 * (M + M.T)
     if M.size == 0:
         return M
     lam = np.linalg.eigvalsh(M)
-    tol = rtol * max(1.0, float(np.max(np.abs(lam))))
+    # relative to the largest eigenvalue: R = 1e-10 I is as definite as R = I
+    tol = rtol * float(np.max(np.abs(lam)))
     if strict and lam[0] <= tol:
         raise WeightError(
             f"matrix {name!r} must be positive definite; smallest eigenvalue is {lam[0]:.3g}"
@@ -75,3 +91,10 @@ def psd_sqrt(M: np.ndarray) -> np.ndarray:
         return M.copy()
     lam, V = np.linalg.eigh(0.5 * (M + M.T))
     return (V * np.sqrt(np.clip(lam, 0.0, None))) @ V.T
+
+
+def check_choice(name: str, value, choices: tuple) -> str:
+    """``value`` if it is one of ``choices``, else an :class:`OptionError` naming ``name``."""
+    if isinstance(value, str) and value in choices:
+        return value
+    raise OptionError(name, "one of " + ", ".join(repr(c) for c in choices), value)

@@ -18,6 +18,7 @@ __all__ = [
     "UnknownMethodError",
     "OptionError",
     "PartitionError",
+    "UnknownModelError",
     "InputTypeError",
 ]
 
@@ -99,4 +100,11 @@ class UnknownMethodError(LmiSofError, KeyError):
     """``solve`` was asked for a method that is not registered."""
 
     def __str__(self) -> str:  # KeyError quotes its argument; keep the message readable
+        return str(self.args[0]) if self.args else ""
+
+
+class UnknownModelError(LmiSofError, KeyError):
+    """A model / benchmark problem name that does not exist (the message lists the known ones)."""
+
+    def __str__(self) -> str:
         return str(self.args[0]) if self.args else ""

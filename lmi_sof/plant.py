@@ -1,4 +1,4 @@
-"""The partitioned continuous-time plant of seed eq. (3.1).
+"""The partitioned continuous-time plant: controls, disturbances, noises; measurements, performance.
 
 .. math::
 
@@ -18,16 +18,45 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validate import as_matrix
-from .errors import DiscreteTimeError, ShapeError
+from .errors import DiscreteTimeError, InputTypeError, PartitionError, ShapeError
 
 __all__ = ["Plant"]
 
 _NAMES = ("A", "Bu", "Bd", "Cy", "Dyu", "Dyd", "Dyn", "Cz", "Dzu", "Dzd")
 
 
+def _indices(name: str, idx, size: int) -> list[int]:
+    """Validated index list of a partition (``PartitionError`` names it)."""
+    try:
+        out = [int(i) for i in np.atleast_1d(np.asarray(idx, dtype=object)).ravel()]
+        if any(int(i) != i for i in np.atleast_1d(np.asarray(idx)).ravel()):
+            raise ValueError
+    except (TypeError, ValueError):
+        raise PartitionError(f"{name} must be a sequence of integer indices, got {idx!r}"
+                             ) from None
+    bad = [i for i in out if not 0 <= i < size]
+    if bad:
+        what = "outputs" if name in ("measurements", "performance") else "inputs"
+        raise PartitionError(f"{name} index {bad[0]} is out of range: the system has {size} "
+                             f"{what} (valid 0..{size - 1}; negative indices are not accepted)")
+    if len(set(out)) != len(out):
+        raise PartitionError(f"{name} lists an index twice: {out}")
+    return out
+
+
+def _disjoint(kind: str, parts: dict) -> None:
+    names = list(parts)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            common = sorted(set(parts[a]) & set(parts[b]))
+            if common:
+                raise PartitionError(f"{kind} {common[0]} is both in {a} and in {b}: each "
+                                     f"{kind} belongs to one partition")
+
+
 @dataclass(frozen=True, eq=False)
 class Plant:
-    """A validated LTI plant with the input/output partitions of seed eq. (3.1).
+    """A validated LTI plant with the input/output partitions of the module docstring.
 
     Parameters
     ----------
@@ -138,7 +167,7 @@ class Plant:
         return self.Cz.shape[0]
 
     def blocks(self) -> dict[str, np.ndarray]:
-        """The ten matrices of eq. (3.1) by name."""
+        """The ten matrices of the plant equations by name."""
         return {k: getattr(self, k) for k in _NAMES}
 
     # ------------------------------------------------------------ interop
@@ -171,14 +200,25 @@ class Plant:
         DiscreteTimeError
             ``sys`` is discrete-time.
         """
+        if not all(hasattr(sys, k) for k in ("A", "B", "C", "D")):
+            raise InputTypeError(
+                f"sys must be a state-space system (python-control StateSpace), got "
+                f"{type(sys).__name__}" + (": convert a transfer function with control.ss(sys)"
+                                           if hasattr(sys, "num") else ""))
         dt = getattr(sys, "dt", 0)
         if dt not in (0, None) and dt is not False:
             raise DiscreteTimeError(
                 f"the StateSpace has sampling time dt={dt}; lmi_sof needs a continuous-time plant"
             )
         A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
-        u, d, nz = list(controls), list(disturbances), list(noises)
-        y = list(measurements)
+        n_in, n_out = B.shape[1], C.shape[0]
+        u = _indices("controls", controls, n_in)
+        d = _indices("disturbances", disturbances, n_in)
+        nz = _indices("noises", noises, n_in)
+        y = _indices("measurements", measurements, n_out)
+        _disjoint("input", {"controls": u, "disturbances": d, "noises": nz})
+        if performance is not None:
+            performance = _indices("performance", performance, n_out)
         if B[:, nz].any():
             raise ShapeError("B[:, noises]", (A.shape[0], len(nz)), B[:, nz].shape,
                              "measurement noise must not drive the state (nonzero columns)")

@@ -9,15 +9,18 @@ control law ``u = -G y``)::
 
 with ``w`` unit-intensity white noise (stochastic setting) or a unit impulse
 vector (deterministic setting: initial state and impulsive disturbances of
-second moment ``M``, seed eq. 3.19-3.22). The cost is
+second moment ``M``). The formulation follows F. Fonte, *Active Gust Alleviation
+for a Regional Aircraft through Static Output Feedback* (MSc thesis, Politecnico di
+Milano), chapter 3. The cost is
 
 .. math:: J(\\hat G) = \\operatorname{tr}(P W_3) = \\|T_{zw}\\|_2^2,
 
-**without** the factor 1/2 of the seed (eq. 3.45): ``J`` is the squared H2 norm,
+**without** the factor 1/2 used in that thesis: ``J`` is the squared H2 norm,
 and for the LQ form ``J = tr(P X0)`` with ``A_cl' P + P A_cl + Q + C'G'RGC = 0``.
 
 The physical gain ``Ĝ`` (``u = -Ĝ y``) and the transformed gain
-``G = (I + Ĝ Dyu)^{-1} Ĝ`` (seed eq. 3.3) give ``A_cl = A - B G C``. Gain
+``G = (I + Ĝ Dyu)^{-1} Ĝ`` (the loop closed through ``y = C x + Dyu u``) give
+``A_cl = A - B G C``. Gain
 structure (zeros forced in ``Ĝ``) and the finite-cost condition
 ``D11 - D12 G D21 = 0`` are expressed as an affine parametrisation
 ``vec(Ĝ) = g0 + N θ`` of the admissible gains.
@@ -30,9 +33,10 @@ from functools import cached_property
 
 import numpy as np
 
-from ._validate import as_matrix, check_psd, psd_sqrt
+from ._validate import as_matrix, check_choice, check_psd, psd_sqrt
 from .errors import (
     DiscreteTimeError,
+    InputTypeError,
     NotStabilizingError,
     ShapeError,
     UnsupportedProblemError,
@@ -163,8 +167,8 @@ class SOFProblem:
     feedthrough : {"exact", "ignore"}
         ``"exact"``: ``J`` is the true squared H2 norm, finite only where the
         closed-loop feedthrough ``D11 - D12 G D21`` vanishes (that condition
-        restricts the admissible gains). ``"ignore"``: the seed's convention
-        (eq. 3.17, 3.31), the H2 norm of the strictly proper part
+        restricts the admissible gains). ``"ignore"``: the thesis'
+        convention, the H2 norm of the strictly proper part
         ``(C1 - D12 G C)(sI - A_cl)^{-1}(B1 - B G D21)``: direct terms such as white
         measurement noise passed to ``u`` are left out of the cost.
     plant : Plant or None
@@ -195,6 +199,8 @@ class SOFProblem:
         n = A.shape[0]
         if A.shape[1] != n:
             raise ShapeError("A", (n, n), A.shape, "A must be square")
+        if n == 0:
+            raise ShapeError("A", (None, None), A.shape, "the problem has no state (n = 0)")
         B = as_matrix("B", self.B, (n, None))
         C = as_matrix("C", self.C, (None, n))
         m, p = B.shape[1], C.shape[0]
@@ -213,14 +219,8 @@ class SOFProblem:
         if mask.shape != (m, p):
             raise ShapeError("mask", (m, p), mask.shape, "one flag per gain entry (m x p)")
         fields["mask"] = mask.astype(bool)
-        if self.setting not in ("stochastic", "deterministic", "lq"):
-            raise ValueError(
-                f"setting must be 'stochastic', 'deterministic' or 'lq', got {self.setting!r}"
-            )
-        if self.feedthrough not in ("exact", "ignore"):
-            raise ValueError(
-                f"feedthrough must be 'exact' or 'ignore', got {self.feedthrough!r}"
-            )
+        check_choice("setting", self.setting, ("stochastic", "deterministic", "lq"))
+        check_choice("feedthrough", self.feedthrough, ("exact", "ignore"))
         for key, val in fields.items():
             val.setflags(write=False)
             object.__setattr__(self, key, val)
@@ -254,32 +254,32 @@ class SOFProblem:
     # ------------------------------------------------ quadratic-form data
     @cached_property
     def Qxx(self) -> np.ndarray:
-        """State weight ``C1'C1`` (seed Q_xx)."""
+        """State weight ``C1'C1`` (Q_xx)."""
         return self.C1.T @ self.C1
 
     @cached_property
     def Qxu(self) -> np.ndarray:
-        """Cross weight ``C1'D12`` (seed Q_xu)."""
+        """Cross weight ``C1'D12`` (Q_xu)."""
         return self.C1.T @ self.D12
 
     @cached_property
     def Quu(self) -> np.ndarray:
-        """Control weight ``D12'D12`` (seed Q_uu)."""
+        """Control weight ``D12'D12`` (Q_uu)."""
         return self.D12.T @ self.D12
 
     @cached_property
     def Sxx(self) -> np.ndarray:
-        """Input covariance / initial-state moment ``B1 B1'`` (seed S_xx)."""
+        """Input covariance / initial-state moment ``B1 B1'`` (S_xx)."""
         return self.B1 @ self.B1.T
 
     @cached_property
     def Syx(self) -> np.ndarray:
-        """Measurement-state correlation ``D21 B1'`` (seed S_yx)."""
+        """Measurement-state correlation ``D21 B1'`` (S_yx)."""
         return self.D21 @ self.B1.T
 
     @cached_property
     def Syy(self) -> np.ndarray:
-        """Measurement-noise covariance ``D21 D21'`` (seed S_yy)."""
+        """Measurement-noise covariance ``D21 D21'`` (S_yy)."""
         return self.D21 @ self.D21.T
 
     @property
@@ -339,7 +339,7 @@ class SOFProblem:
 
     # ---------------------------------------------------- Dyu transform
     def transformed_gain(self, G_hat: np.ndarray) -> np.ndarray:
-        """``G = (I + Ĝ Dyu)^{-1} Ĝ`` (seed eq. 3.3); raises if ``I + Ĝ Dyu`` is singular."""
+        """``G = (I + Ĝ Dyu)^{-1} Ĝ``; raises if ``I + Ĝ Dyu`` is singular."""
         G_hat = self.check_gain(G_hat)
         if not self.has_dyu:
             return G_hat
@@ -483,14 +483,14 @@ class SOFProblem:
         feedthrough: str = "exact",
         name: str = "",
     ) -> SOFProblem:
-        """SOF problem from a partitioned plant and the seed's weights.
+        """SOF problem from a partitioned plant, its weights and its disturbance model.
 
         Parameters
         ----------
         plant : Plant
         setting : {"stochastic", "deterministic"}
-            Stochastic (seed eq. 3.32-3.37): ``[d; n]`` white noise with covariance
-            ``[[Wdd, Wdn], [Wdn', Wnn]]``. Deterministic (eq. 3.19-3.22): initial
+            Stochastic: ``[d; n]`` white noise with covariance
+            ``[[Wdd, Wdn], [Wdn', Wnn]]``. Deterministic: initial
             state and impulses ``[x0; d; n]`` with second moment
             ``[[Mxx, Mxd, Mxn], [., Wdd, Wdn], [., ., Wnn]]`` (``Wdd`` etc. play the
             role of ``Mdd``...); ``Mxx`` defaults to the identity.
@@ -504,10 +504,12 @@ class SOFProblem:
         feedthrough : {"exact", "ignore"}
             See :class:`SOFProblem`. With measurement noise and a control weight,
             ``"exact"`` pins the gain to zero (white noise fed straight to ``u`` has
-            infinite power); the seed's formulation corresponds to ``"ignore"``.
+            infinite power); ``"ignore"`` leaves such direct terms out of the cost.
         """
         if not isinstance(plant, Plant):
-            raise TypeError(f"plant must be an lmi_sof.Plant, got {type(plant).__name__}")
+            raise InputTypeError(f"plant must be an lmi_sof.Plant, got {type(plant).__name__}")
+        check_choice("setting", setting, ("stochastic", "deterministic"))
+        check_choice("feedthrough", feedthrough, ("exact", "ignore"))
         n, m, md, mn, r = plant.n, plant.m, plant.md, plant.mn, plant.r
         Wzz = check_psd("Wzz", as_matrix("Wzz", np.eye(r) if Wzz is None else Wzz, (r, r)))
         Wuu = check_psd("Wuu", as_matrix("Wuu", np.eye(m) if Wuu is None else Wuu, (m, m)))
@@ -529,7 +531,7 @@ class SOFProblem:
             Dyw = np.hstack([np.zeros((plant.p, n)), plant.Dyd, plant.Dyn])
             Dzw = np.hstack([np.zeros((r, n)), plant.Dzd, np.zeros((r, mn))])
         else:
-            raise ValueError(f"setting must be 'stochastic' or 'deterministic', got {setting!r}")
+            check_choice("setting", setting, ("stochastic", "deterministic"))
         Wh, Zh, Uh = psd_sqrt(W), psd_sqrt(Wzz), psd_sqrt(Wuu)
         C1 = np.vstack([Zh @ plant.Cz, np.zeros((m, n))])
         D12 = np.vstack([Zh @ plant.Dzu, Uh])
@@ -597,14 +599,14 @@ class SOFProblem:
 
     @classmethod
     def state_feedback(cls, A, Bu, Bd, Cz, Dzu=None, Dzd=None, **weights) -> SOFProblem:
-        """State feedback (seed §3.1.2): ``Cy = I``, ``u = -G x``."""
+        """State feedback: ``Cy = I``, ``u = -G x``."""
         A = as_matrix("A", A, (None, None))
         plant = Plant(A=A, Bu=Bu, Bd=Bd, Cy=np.eye(A.shape[0]), Cz=Cz, Dzu=Dzu, Dzd=Dzd)
         return cls.from_plant(plant, **weights)
 
     @classmethod
     def state_estimation(cls, A, Cy, Bd, Dyd=None, Dyn=None, **weights) -> SOFProblem:
-        """State estimation (seed §3.1.3): the observer error ``e' = (A - L Cy) e + ...``.
+        """State estimation: the observer error ``e' = (A - L Cy) e + ...``.
 
         The observer gain ``L`` is the SOF gain of the plant with ``Bu = I`` and
         ``Cz = I`` (``z = e``), with no control weight (``Wuu = 0``) by default.

@@ -15,7 +15,7 @@ from importlib import resources
 
 import numpy as np
 
-from ..errors import DiscreteTimeError
+from ..errors import DiscreteTimeError, UnknownModelError
 from ..problem import SOFProblem
 
 __all__ = ["compleib", "compleib_names", "compleib_info", "DISCRETE_TIME"]
@@ -52,7 +52,7 @@ def _entry(name: str) -> dict:
     probs = _data()["problems"]
     key = name.upper()
     if key not in probs:
-        raise KeyError(f"unknown COMPleib problem {name!r}; known: {', '.join(probs)}")
+        raise UnknownModelError(f"unknown COMPleib problem {name!r}; known: {', '.join(probs)}")
     return probs[key]
 
 

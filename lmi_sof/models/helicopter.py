@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validate import check_choice
 from ..problem import SOFProblem
 from .compleib import compleib
 
@@ -20,12 +21,16 @@ def helicopter(weights: str = "lq") -> SOFProblem:
         ``J* = 13.31145053``). ``"h2"``: the COMPleib weights,
         ``z = C1 x + D12 u`` with its cross term and ``w`` through ``B1``
         (``J* = 0.0090942906``, H2 norm 0.095364).
+
+    Raises
+    ------
+    OptionError
+        ``weights`` is not one of the two (a ``ValueError``).
     """
+    check_choice("weights", weights, ("lq", "h2"))
     base = compleib("HE1")
     if weights == "h2":
         return base
-    if weights != "lq":
-        raise ValueError(f"weights must be 'lq' or 'h2', got {weights!r}")
     n, m = base.n, base.m
     prob = SOFProblem.lq(base.A, base.B, base.C, np.eye(n), np.eye(m), np.eye(n),
                          name="HE1-lq")

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 
+from ..errors import OptionError
 from ..problem import SOFProblem
 
 __all__ = ["random_problem"]
@@ -23,6 +26,9 @@ def random_problem(n: int, m: int, p: int, *, seed: int = 0, stable: bool = Fals
     SOFProblem
         ``meta["G_stab"]`` holds a known stabilising gain.
     """
+    for key, val in (("n", n), ("m", m), ("p", p)):
+        if isinstance(val, bool) or not isinstance(val, numbers.Integral) or val < 1:
+            raise OptionError(key, "an integer >= 1", val)
     rng = np.random.default_rng(seed)
     A0 = rng.standard_normal((n, n)) / np.sqrt(n)
     A0 -= (np.max(np.linalg.eigvals(A0).real) + 0.2) * np.eye(n)
