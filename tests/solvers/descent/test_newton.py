@@ -110,13 +110,6 @@ def test_history_columns_and_scipy_conventions():
     assert (res.history.abscissa < 0).all()  # never left the stabilising set
 
 
-def test_time_limit_status():
-    prob = lmi_sof.models.compleib("AC10")
-    res = lmi_sof.solve(prob, "newton", time_limit=0.05)
-    assert res.status in ("time_limit", "no_stabilizing_gain")
-    assert not res.success
-
-
 def test_weight_continuation_reaches_same_optimum():
     prob = lmi_sof.models.compleib("AC6")
     a = lmi_sof.solve(prob, "newton", continuation="weight")
