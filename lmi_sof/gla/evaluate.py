@@ -210,12 +210,15 @@ def evaluate(system: GLASystem, G, *, gusts: list[DiscreteGust] | None = None,
     names = list(dict.fromkeys([*system.loads, *system.comfort, *limited]))
     rows = ch.rows(names)
     dt = system.dt
-    t_end = 2 * max(g.H for g in gusts) / fp.velocity + t_after
-    t = np.arange(0.0, t_end + 0.5 * dt, dt)
-    sig = np.stack([system.gust_signal(t, g.length, g.u_ds_tas) for g in gusts])
-    y_open = simulate_gusts(ch, None, sig, dt, rows)
-    y_cl = simulate_gusts(ch, G, sig, dt, rows) if stable else np.full_like(y_open, np.inf)
-    p_open, p_cl = _peak_increment(y_open), _peak_increment(y_cl)
+    if gusts:
+        t_end = 2 * max(g.H for g in gusts) / fp.velocity + t_after
+        t = np.arange(0.0, t_end + 0.5 * dt, dt)
+        sig = np.stack([system.gust_signal(t, g.length, g.u_ds_tas) for g in gusts])
+        y_open = simulate_gusts(ch, None, sig, dt, rows)
+        y_cl = simulate_gusts(ch, G, sig, dt, rows) if stable else np.full_like(y_open, np.inf)
+        p_open, p_cl = _peak_increment(y_open), _peak_increment(y_cl)
+    else:   # turbulence only
+        p_open = p_cl = np.full((1, len(names)), np.nan)
     grow = []
     for i, g in enumerate(gusts):
         r = {"H": g.H, "U_ds_tas": g.u_ds_tas}
