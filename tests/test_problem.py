@@ -130,3 +130,101 @@ def test_special_cases_state_feedback_and_estimation():
 def test_mask_shape_error():
     with pytest.raises(ShapeError, match="mask"):
         SOFProblem.lq(A, B, C, np.eye(2), np.eye(1), np.eye(2), mask=np.ones((2, 2), bool))
+
+
+# ------------------------------------------------------------------ named input errors
+def test_ragged_list_names_the_matrix():
+    with pytest.raises(ShapeError, match="'A'.*ragged"):
+        SOFProblem.lq([[1.0, 2.0], [3.0]], np.ones((2, 1)), np.eye(2), np.eye(2), np.eye(1),
+                      np.eye(2))
+    with pytest.raises(ShapeError, match="'Q'"):
+        SOFProblem.lq(-np.eye(2), np.ones((2, 1)), np.eye(2), [[1, 0], [0]], np.eye(1),
+                      np.eye(2))
+
+
+def test_no_state_is_rejected():
+    with pytest.raises(ShapeError, match="no state"):
+        SOFProblem(A=np.zeros((0, 0)), B=np.zeros((0, 1)), C=np.zeros((1, 0)),
+                   B1=np.zeros((0, 1)), C1=np.zeros((1, 0)), D11=None, D12=np.ones((1, 1)),
+                   D21=None, Dyu=None, mask=None)
+
+
+@pytest.mark.parametrize("kw,match", [
+    ({"controls": [5], "measurements": [0]}, "controls index 5 is out of range"),
+    ({"controls": [-1], "measurements": [0]}, "controls index -1"),
+    ({"controls": [0], "measurements": [3]}, "measurements index 3"),
+    ({"controls": [0], "measurements": [0], "disturbances": [0]}, "both in controls and in"),
+    ({"controls": [0, 0], "measurements": [0]}, "twice"),
+])
+def test_from_statespace_partition_errors(kw, match):
+    import control
+
+    from lmi_sof.errors import PartitionError
+
+    sys = control.ss(-np.eye(2), np.eye(2), np.eye(2), np.zeros((2, 2)))
+    with pytest.raises(PartitionError, match=match) as exc:
+        SOFProblem.from_statespace(sys, **kw)
+    assert isinstance(exc.value, IndexError) and isinstance(exc.value, ValueError)
+
+
+def test_transfer_function_is_a_named_error():
+    import control
+
+    from lmi_sof.errors import InputTypeError
+
+    with pytest.raises(InputTypeError, match="control.ss"):
+        SOFProblem.from_statespace(control.tf([1.0], [1.0, 1.0]), controls=[0],
+                                   measurements=[0])
+
+
+@pytest.mark.parametrize("call", [
+    lambda: lmi_sof.models.helicopter(weights="foo"),
+    lambda: SOFProblem.from_plant(lmi_sof.Plant(A=-np.eye(2), Bu=np.eye(2)), setting="foo"),
+    lambda: SOFProblem.from_plant(lmi_sof.Plant(A=-np.eye(2), Bu=np.eye(2)),
+                                  feedthrough="foo"),
+])
+def test_bad_keyword_choices_are_named_errors(call):
+    from lmi_sof.errors import OptionError
+
+    with pytest.raises(OptionError, match="must be one of .* found 'foo'") as exc:
+        call()
+    assert isinstance(exc.value, ValueError)
+
+
+def test_unknown_compleib_name():
+    from lmi_sof.errors import UnknownModelError
+
+    with pytest.raises(UnknownModelError, match="XX9"):
+        lmi_sof.models.compleib("XX9")
+
+
+@pytest.mark.parametrize("scale", [1e-10, 1.0, 1e10])
+def test_definiteness_is_relative_to_the_weight(scale):
+    prob = SOFProblem.lq(-np.eye(2), np.ones((2, 1)), np.eye(2), scale * np.eye(2),
+                         scale * np.eye(1), np.eye(2))
+    assert prob.n == 2
+    with pytest.raises(WeightError):  # singular relative to its own size
+        SOFProblem.lq(-np.eye(2), np.ones((2, 2)), np.eye(2), np.eye(2),
+                      scale * np.diag([1.0, 1e-14]), np.eye(2))
+
+
+def test_admissible_gain_test_is_relative():
+    prob = lmi_sof.models.helicopter("lq").with_mask([[True], [False]])
+    assert prob.is_admissible([[1e-6], [0.0]])
+    assert not prob.is_admissible([[1e-6], [1e-9]])  # 1e-3 relative: a real violation
+    assert prob.is_admissible([[1e6], [1e-6]])  # rounding-size relative to the gain
+    with pytest.raises(ShapeError, match="off the admissible gain set"):
+        prob.check_admissible([[1.0], [0.5]], "G0")
+
+
+def test_closed_loop_weights_match_the_expanded_forms():
+    prob = lmi_sof.models.helicopter("h2")
+    G = np.array([[0.3], [-1.2]])
+    cl = prob.closed_loop(G)
+    W1 = prob.Qxx - prob.Qxu @ G @ prob.C - (prob.Qxu @ G @ prob.C).T \
+        + prob.C.T @ G.T @ prob.Quu @ G @ prob.C
+    BG = prob.B @ G
+    W3 = prob.Sxx - BG @ prob.Syx - (BG @ prob.Syx).T + BG @ prob.Syy @ BG.T
+    np.testing.assert_allclose(cl.W1, W1, atol=1e-12 * np.abs(W1).max())
+    np.testing.assert_allclose(cl.W3, W3, atol=1e-12 * np.abs(W3).max())
+    np.testing.assert_allclose(cl.A_cl, prob.closed_loop_matrix(G))

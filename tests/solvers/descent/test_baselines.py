@@ -45,3 +45,55 @@ def test_same_start_same_local_optimum_on_random_plants(method):
     res = lmi_sof.solve(prob, method, G0=G0)
     assert res.success
     assert res.J == pytest.approx(ref.J, rel=1e-6)
+
+
+# ------------------------------------------------- the stopping rule is invariant to scaling
+SCALE_METHODS = ["newton", "bfgs", "anderson-moore", "trust-exact"]
+
+
+@pytest.fixture(scope="module")
+def he1_scaled_gains():
+    he = lmi_sof.models.helicopter("lq")
+    Q, R, X0 = he.meta["Q"], he.meta["R"], he.meta["X0"]
+    out = {}
+    for method in SCALE_METHODS:
+        for s in (1.0, 1e-6, 1e6):
+            prob = lmi_sof.SOFProblem.lq(he.A, he.B, he.C, s * Q, s * R, X0)
+            out[method, s] = lmi_sof.solve(prob, method)
+    return out
+
+
+@pytest.mark.parametrize("method", SCALE_METHODS)
+@pytest.mark.parametrize("scale", [1e-6, 1e6])
+def test_scaling_the_weights_does_not_change_the_gain(he1_scaled_gains, method, scale):
+    ref, res = he1_scaled_gains[method, 1.0], he1_scaled_gains[method, scale]
+    assert ref.success and res.success, res.message
+    err = np.max(np.abs(res.G - ref.G)) / np.max(np.abs(ref.G))
+    assert err <= 1e-6
+    assert res.J / scale == pytest.approx(13.31145053, rel=1e-8)
+
+
+@pytest.mark.parametrize("method", SCALE_METHODS + ["levine-athans"])
+def test_small_weights_do_not_stop_at_the_start_gain(method):
+    # Q, R, X0 scaled by 1e-4: the former test ||grad|| <= tol max(1, J) held at G = 0
+    A = np.array([[0.0, 1.0], [-2.0, -3.0]])
+    B, C = np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]])
+    G = {}
+    for s in (1.0, 1e-4):
+        prob = lmi_sof.SOFProblem.lq(A, B, C, s * np.eye(2), s * np.eye(1), s * np.eye(2))
+        res = lmi_sof.solve(prob, method, G0=np.zeros((1, 1)))
+        assert res.success, res.message
+        G[s] = float(res.G[0, 0])
+    assert G[1e-4] == pytest.approx(G[1.0], rel=1e-6)
+    assert G[1.0] == pytest.approx(0.1108, abs=1e-3)  # not the start G = 0
+
+
+@pytest.mark.parametrize("method", ["newton", "bfgs"])
+@pytest.mark.parametrize("weights", ["lq", "h2"])
+def test_no_warning_escapes(method, weights):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = lmi_sof.solve(lmi_sof.models.helicopter(weights), method)
+    assert res.success, res.message
