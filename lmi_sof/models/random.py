@@ -8,6 +8,7 @@ import numpy as np
 
 from ..errors import OptionError
 from ..problem import SOFProblem
+from ..stability import spectral_abscissa
 
 __all__ = ["random_problem"]
 
@@ -31,7 +32,7 @@ def random_problem(n: int, m: int, p: int, *, seed: int = 0, stable: bool = Fals
             raise OptionError(key, "an integer >= 1", val)
     rng = np.random.default_rng(seed)
     A0 = rng.standard_normal((n, n)) / np.sqrt(n)
-    A0 -= (np.max(np.linalg.eigvals(A0).real) + 0.2) * np.eye(n)
+    A0 -= (spectral_abscissa(A0) + 0.2) * np.eye(n)
     B = rng.standard_normal((n, m))
     C = rng.standard_normal((p, n))
     if stable:
@@ -39,7 +40,7 @@ def random_problem(n: int, m: int, p: int, *, seed: int = 0, stable: bool = Fals
     else:
         Gs = rng.standard_normal((m, p)) / np.sqrt(m * p)
         A = A0 + B @ Gs @ C
-        shift = np.max(np.linalg.eigvals(A).real)
+        shift = spectral_abscissa(A)
         if shift < 0.5:  # make it open-loop unstable while G = Gs still stabilises
             Gs = Gs * 2.0
             A = A0 + B @ Gs @ C
