@@ -62,7 +62,8 @@ class InfimumDiagnosis:
 
 
 def diagnose(problem, theta: np.ndarray, *, J: float, grad: np.ndarray | None = None,
-             theta_start: np.ndarray | None = None) -> InfimumDiagnosis:
+             theta_start: np.ndarray | None = None,
+             first_step: float | None = None) -> InfimumDiagnosis:
     """Whether the descent that ended at ``theta`` is chasing an infimum that is not attained.
 
     Parameters
@@ -76,6 +77,8 @@ def diagnose(problem, theta: np.ndarray, *, J: float, grad: np.ndarray | None = 
         ``dJ/dθ`` there (needed for the gain-norm test).
     theta_start : ndarray, optional
         Where the descent started (needed for the gain-norm test).
+    first_step : float, optional
+        Length of the descent's first step: the reference size when it started at 0.
     """
     param = problem.parametrization
     G_hat = param.gain(theta)
@@ -109,6 +112,8 @@ def diagnose(problem, theta: np.ndarray, *, J: float, grad: np.ndarray | None = 
             {"relative_margin": rel, "abscissa": alpha, "modes": modes})
     if grad is not None and theta_start is not None:
         n0 = float(np.linalg.norm(theta_start))
+        if n0 == 0.0 and first_step is not None and np.isfinite(first_step):
+            n0 = float(first_step)
         n1 = float(np.linalg.norm(theta))
         outward = float(-np.asarray(grad) @ np.asarray(theta)) > 0
         if n0 > 0 and n1 >= GAIN_GROWTH * n0 and outward:

@@ -54,8 +54,9 @@ def _finish(problem, frame, pol: Polished, *, info: dict, theta_start) -> SOFRes
     info.update(certified_local_minimum=bool(cert), newton_decrement=dec,
                 hessian_min_eig=lam)
     if pt.stable:
+        steps = [h.get("step_norm") for h in pol.history[1:2]]
         diag = diagnose(problem, pol.theta, J=pt.J, grad=model.grad(pt),
-                        theta_start=theta_start)
+                        theta_start=theta_start, first_step=steps[0] if steps else None)
         info["infimum"] = {"not_attained": diag.not_attained, "kind": diag.kind,
                            "value": diag.value, **diag.details}
         if diag.not_attained and not cert:

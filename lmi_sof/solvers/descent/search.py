@@ -25,8 +25,9 @@ minimum is reported with the starts that found it.
 ``n <= 150``, none above (and ``"lqr-weighted"`` is skipped above ``n = 150``), so the
 whole COMPleib sweep stays a few minutes and the 127-state aircraft / 277-state CRM
 models a few polishes. An integer ``starts`` sets the number of random starts. With a
-time limit the search launches no new start after half of it is used; without one, the
-random starts together may take at most ``10x`` the time of the first polish. With an
+time limit the search launches no new start after half of it is used; the random starts
+together may take at most ``10x`` the Newton iterations of the first polish (at least 50),
+a budget in iterations, not seconds, so that a given seed always gives the same answer. With an
 ``executor`` (any :class:`concurrent.futures.Executor`), the polishes run in it.
 
 The answer is a **certified local minimum** when its Hessian is positive definite (a
@@ -273,13 +274,13 @@ def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0
 
     run(cands)
     if polished and n_random > 0:
-        first_time = polished[0].time
+        # a deterministic budget (iterations, not seconds) keeps the search reproducible
+        budget = 10 * max(polished[0].nit, 5)
         ref = min(polished, key=_rank)
         scale = float(np.linalg.norm(ref.theta)) / np.sqrt(max(ref.theta.size, 1))
         if scale == 0.0:
             scale = 1.0
-        budget = 10.0 * first_time
-        spent = 0.0
+        spent = 0
         batch = []
         for i in range(n_random):
             th = None
@@ -309,7 +310,7 @@ def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0
                     continue
                 before = len(polished)
                 run([item])
-                spent += sum(p.time for p in polished[before:])
+                spent += sum(p.nit for p in polished[before:])
     if not polished:
         return SearchOutcome(None, [], log, stab)
     minima: list[dict] = []

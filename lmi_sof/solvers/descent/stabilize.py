@@ -160,10 +160,15 @@ def _bfgs_abscissa(problem, theta0, *, target, maxiter, deadline):
         if deadline is not None and time.perf_counter() > deadline:
             why = "time limit"
             break
-        d = -H @ gx
-        if not float(gx @ d) < 0 or not np.all(np.isfinite(d)):
-            H = np.eye(k) * max(abs(fx), 1e-300) / float(gx @ gx)
+        with np.errstate(all="ignore"):
             d = -H @ gx
+            if not float(gx @ d) < 0 or not np.all(np.isfinite(d)):
+                c = max(abs(fx), 1e-300) / float(gx @ gx)
+                H = np.eye(k) * (c if np.isfinite(c) and c > 0 else 1.0)
+                d = -H @ gx
+        if not np.all(np.isfinite(d)) or not float(gx @ d) < 0:
+            why = "no descent direction (gradient numerically zero)"
+            break
         fn, xn, gnew, t, ok = _weak_wolfe(f, x, fx, gx, d)
         if t == 0.0:
             fails += 1
