@@ -163,7 +163,8 @@ def _bfgs_abscissa(problem, theta0, *, target, maxiter, deadline):
         with np.errstate(all="ignore"):
             d = -H @ gx
             if not float(gx @ d) < 0 or not np.all(np.isfinite(d)):
-                c = max(abs(fx), 1e-300) / float(gx @ gx)
+                gg = float(gx @ gx)
+                c = max(abs(fx), 1e-300) / gg if gg > 0 else np.inf
                 H = np.eye(k) * (c if np.isfinite(c) and c > 0 else 1.0)
                 d = -H @ gx
         if not np.all(np.isfinite(d)) or not float(gx @ d) < 0:
