@@ -15,8 +15,13 @@ Case names
 ``rand[n=6,m=2,p=2,seed=0]``
     :func:`lmi_sof.models.random_problem`.
 
+The parameters of ``aircraft[...]`` are those of :func:`lmi_sof.models.aircraft.aircraft`
+(flight point, model options) and of ``AircraftModel.sof_problem`` (design weights
+``rho``, ``deflection_ref_deg``, ``rate_ref_deg_s``); those of ``crm[...]`` are those of
+:func:`lmi_sof.models.crm_gla.crm`. Unknown parameter names are errors.
+
 Groups (usable wherever a case list is accepted): ``default``, ``he1``, ``compleib``,
-``small`` (COMPleib with n <= 10), ``all``.
+``small`` (COMPleib with n <= 10), ``all``, ``weights`` (the control-weight sweep).
 """
 
 from __future__ import annotations
@@ -26,10 +31,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .methods import expand_tokens, parse_method
+from .methods import ConfigError, _suggest, expand_tokens, parse_method
 
 __all__ = ["CaseSpec", "CaseUnavailable", "build", "case_hash", "case_info", "expand_cases",
-           "REFERENCE_J", "DEFAULT_CASES", "CASE_GROUPS"]
+           "parse_case", "REFERENCE_J", "DEFAULT_CASES", "CASE_GROUPS", "HEADLINE_CASES"]
 
 #: Published optima used as J_best floor by the judge (seed / thesis notes, issue 2).
 REFERENCE_J: dict[str, float] = {"HE1-lq": 13.31145053, "HE1-h2": 0.0090942906}
@@ -39,6 +44,11 @@ DEFAULT_COMPLEIB = ("AC1", "AC2", "AC5", "AC6", "AC15", "HE2", "HE3", "HE4", "RE
                     "DIS1", "DIS2", "NN1", "NN5", "NN9", "TF1", "AC4", "REA4")
 
 DEFAULT_CASES = ("HE1-lq", "HE1-h2", *DEFAULT_COMPLEIB, "aircraft", "crm")
+
+#: Cases of the headline table (printed at the end of ``main`` and atop the report).
+HEADLINE_CASES = ("HE1-lq", "HE1-h2", "aircraft", "crm")
+
+_RAND_KEYS = ("n", "m", "p", "seed")
 
 
 class CaseUnavailable(RuntimeError):
@@ -70,33 +80,82 @@ def _compleib_names() -> list[str]:
     return compleib_names()
 
 
+def _factory_keys(*funcs) -> set[str]:
+    import inspect
+
+    keys: set[str] = set()
+    for f in funcs:
+        keys |= {p.name for p in inspect.signature(f).parameters.values()
+                 if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)}
+    return keys - {"name", "data_file"}
+
+
+def _aircraft_keys() -> set[str]:
+    from lmi_sof.models.aircraft import AircraftModel, aircraft
+
+    return _factory_keys(aircraft) | _problem_keys(AircraftModel)
+
+
+def _problem_keys(model_cls) -> set[str]:
+    """Design-problem parameters of the aircraft model (weights), ``sof_problem``'s keywords."""
+    return _factory_keys(model_cls.sof_problem) - {"self", "mask", "load_weights"}
+
+
+def _crm_keys() -> set[str]:
+    from lmi_sof.models.crm_gla import crm, crm_plant
+
+    return _factory_keys(crm, crm_plant)
+
+
+def _check_keys(label: str, options: dict, allowed) -> None:
+    for key in options:
+        if key not in allowed:
+            raise ConfigError(f"case {label!r}: unknown parameter {key!r}"
+                              f"{_suggest(key, allowed)}; accepted: {', '.join(sorted(allowed))}")
+
+
 def parse_case(name: str) -> CaseSpec:
-    """Parse one case name into a :class:`CaseSpec` (no building).
+    """Parse and check one case name into a :class:`CaseSpec` (no building).
 
     Raises
     ------
-    ValueError
-        Unknown case name.
+    ConfigError
+        Unknown case name, parameters on a case that takes none, unknown parameter
+        names (``rand[sed=7]``, ``aircraft[foo=1]``) or bad ``rand`` sizes.
     """
     spec = parse_method(name)  # same ``name[k=v]`` grammar
-    base = spec.name
+    base, opts = spec.name, dict(spec.options)
+    low = base.lower()
+    if low in ("aircraft", "crm"):
+        if opts:
+            try:
+                allowed = _aircraft_keys() if low == "aircraft" else _crm_keys()
+            except ImportError:  # model missing: the case becomes an unavailable row
+                allowed = set(opts)
+            _check_keys(name, opts, allowed)
+        return CaseSpec(spec.label if opts else low, low, opts)
+    if low in ("rand", "random"):
+        _check_keys(name, opts, _RAND_KEYS)
+        opts = {"n": 6, "m": 2, "p": 2, "seed": 0, **opts}
+        for k in _RAND_KEYS:
+            v = opts[k]
+            if isinstance(v, bool) or not isinstance(v, int) or v < (0 if k == "seed" else 1):
+                raise ConfigError(f"case {name!r}: {k} must be an integer >= "
+                                  f"{0 if k == 'seed' else 1}, got {v!r}")
+        label = "rand[" + ",".join(f"{k}={opts[k]}" for k in _RAND_KEYS) + "]"
+        return CaseSpec(label, "random", opts)
+    if opts:
+        raise ConfigError(f"case {name!r} takes no parameters")
     if base.upper() in ("HE1-LQ", "HE1-H2"):
         return CaseSpec(f"HE1-{base[-2:].lower()}", "helicopter",
                         {"weights": base[-2:].lower()})
-    if base.lower() == "aircraft":
-        return CaseSpec(spec.label, "aircraft", dict(spec.options))
-    if base.lower() == "crm":
-        return CaseSpec(spec.label, "crm", dict(spec.options))
-    if base.lower() in ("rand", "random"):
-        opts = {"n": 6, "m": 2, "p": 2, "seed": 0, **spec.options}
-        label = "rand[" + ",".join(f"{k}={opts[k]}" for k in ("n", "m", "p", "seed")) + "]"
-        return CaseSpec(label, "random", opts)
     names = {n.upper(): n for n in _compleib_names()}
     if base.upper() in names:
         return CaseSpec(names[base.upper()], "compleib", {})
-    raise ValueError(f"unknown case {name!r}: use HE1-lq, HE1-h2, a COMPleib name, "
-                     "aircraft[...], rand[n=..,m=..,p=..,seed=..] or a group "
-                     f"({', '.join(CASE_GROUPS)})")
+    known = ["HE1-lq", "HE1-h2", *_compleib_names(), "aircraft", "crm", "rand", *CASE_GROUPS]
+    raise ConfigError(f"unknown case {name!r}{_suggest(base, known)}: use HE1-lq, HE1-h2, a "
+                      "COMPleib name (AC5, NN1, ...), aircraft[...], crm[...], "
+                      f"rand[n=..,m=..,p=..,seed=..] or a group ({', '.join(CASE_GROUPS)})")
 
 
 def _group(name: str) -> list[str]:
@@ -112,10 +171,16 @@ def _group(name: str) -> list[str]:
         return [n for n in _compleib_names() if compleib_info(n)["n"] <= 10]
     if name == "all":
         return ["HE1-lq", "HE1-h2", *_compleib_names(), "aircraft", "crm"]
+    if name == "weights":
+        return list(WEIGHT_SWEEP)
     raise KeyError(name)
 
 
-CASE_GROUPS = ("default", "he1", "compleib", "small", "all")
+CASE_GROUPS = ("default", "he1", "compleib", "small", "all", "weights")
+
+#: The control-weight sweep: aircraft ``rho`` and CRM ``wuu`` at 0.1, 1 and 10.
+WEIGHT_SWEEP = ("aircraft[rho=0.1]", "aircraft", "aircraft[rho=10.0]", "crm[wuu=0.1]", "crm",
+                "crm[wuu=10.0]")
 
 
 def expand_cases(items: list[str] | str) -> list[CaseSpec]:
@@ -150,8 +215,13 @@ def build(spec: CaseSpec):
     if spec.family == "aircraft":
         return _aircraft(spec)
     if spec.family == "crm":
-        return lmi_sof.models.crm(name=spec.name, **spec.kwargs)
-    raise ValueError(f"unknown case family {spec.family!r}")
+        try:
+            return lmi_sof.models.crm(name=spec.name, **spec.kwargs)
+        except (TypeError, ValueError) as exc:
+            if spec.kwargs:  # a bad parameter value is the caller's to fix
+                raise ConfigError(f"case {spec.name!r}: {type(exc).__name__}: {exc}") from None
+            raise
+    raise ConfigError(f"unknown case family {spec.family!r}")
 
 
 def _aircraft_factory():
@@ -164,8 +234,23 @@ def _aircraft_factory():
 def _aircraft(spec: CaseSpec):
     """The aircraft GLA case, ``aircraft(**kwargs).sof_problem()``, or :class:`CaseUnavailable`."""
     try:
-        model = _aircraft_factory()(**spec.kwargs)
-        return model.sof_problem(name=spec.name)
+        factory = _aircraft_factory()
+        design = {}
+        if spec.kwargs:
+            try:
+                from lmi_sof.models.aircraft import AircraftModel
+
+                keys = _problem_keys(AircraftModel)
+            except ImportError:
+                keys = set()
+            design = {k: v for k, v in spec.kwargs.items() if k in keys}
+        model = factory(**{k: v for k, v in spec.kwargs.items() if k not in design})
+        return model.sof_problem(name=spec.name, **design)
+    except (TypeError, ValueError) as exc:
+        if spec.kwargs:  # a bad parameter value is the caller's to fix, not a skipped row
+            raise ConfigError(f"case {spec.name!r}: {type(exc).__name__}: {exc}") from None
+        raise CaseUnavailable(
+            f"aircraft model unavailable: {type(exc).__name__}: {exc}") from None
     except Exception as exc:  # noqa: BLE001 - any build failure makes the case unavailable
         raise CaseUnavailable(
             f"aircraft model unavailable: {type(exc).__name__}: {exc}") from None

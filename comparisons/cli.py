@@ -1,76 +1,157 @@
-"""Command line: ``python -m comparisons {main,run,report,list}``."""
+"""Command line: ``python -m comparisons {main,run,report,list}``.
+
+Which table a command writes:
+
+``main``
+    Computes the default comparison on this machine into ``results/local/main`` and
+    writes the report of that run, ``results/local/README.md``; ``main --publish``
+    computes into the committed reference table ``results/main`` and rebuilds
+    ``results/README.md`` instead (maintainers, before committing).
+``run --preset NAME``
+    The committed table ``results/NAME`` (``sweep``, ``heavy``).
+``run`` without ``--preset``, ``--table`` or ``--out``
+    A scratch table, ``results/local/scratch``: never a committed table.
+``report``
+    Writes nothing but the report: ``results/README.md`` from the committed tables.
+
+Every argument is checked before anything runs or is written; a bad one is a one-line
+error and exit status 2.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
+import re
 import sys
+import warnings
+from pathlib import Path
 
-from .sweep import PRESETS, SweepConfig, parse_starts, run_sweep
+from .methods import ConfigError
+from .sweep import LOCAL, PRESETS, RESULTS, SweepConfig, parse_starts
 
 __all__ = ["main", "build_parser"]
 
 _EPILOG = """\
 examples:
-  python -m comparisons main       default job (HE1, COMPleib subset, aircraft, CRM), then report
-  python -m comparisons run --preset sweep && python -m comparisons report
+  python -m comparisons main       compute the default comparison here, report it, print
+                                   the headline (results/local/README.md)
+  python -m comparisons report     render the committed reference results (results/README.md)
+  python -m comparisons run --preset sweep     all 62 COMPleib problems (committed table)
   python -m comparisons run --cases HE1-lq,AC5 --methods newton,'ilmi[max_sdp=200]' --starts 0-2
   python -m comparisons run --cases compleib --methods newton --scheduler tcp://host:8786
-  python -m comparisons report --out results
 """
 
 
-def _add_run_options(p: argparse.ArgumentParser) -> None:
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (and exit status 2)."""
+
+    def error(self, message: str):  # noqa: D102 - argparse API
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _number(low: float, strict: bool):
+    def conv(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            v = float("nan")
+        if not math.isfinite(v) or (v <= low if strict else v < low):
+            raise argparse.ArgumentTypeError(
+                f"must be a finite number {'>' if strict else '>='} {low:g}, got {text!r}")
+        return v
+
+    conv.__name__ = "number"
+    return conv
+
+
+def _integer(low: int):
+    def conv(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {low}, got {text!r}") \
+                from None
+        if v < low:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {low}, got {text!r}")
+        return v
+
+    conv.__name__ = "integer"
+    return conv
+
+
+def _starts(text: str) -> list[int]:
+    try:
+        return parse_starts(text)
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _add_run_options(p: argparse.ArgumentParser, command: str) -> None:
     g = p.add_argument_group("what to run")
     g.add_argument("--preset", choices=sorted(PRESETS), default=None,
-                   help="start from a named configuration: 'main' (HE1, a COMPleib subset, "
-                        "aircraft, CRM, "
-                        "all methods, starts 0,1, timeout 30 s, 2 jobs, table 'main') or 'sweep' "
-                        "(all 62 COMPleib x newton, ilmi[max_n=20], bfgs, anderson-moore, "
-                        "start 0, timeout 60 s, 2 jobs, table 'sweep'); other options "
-                        "override it")
+                   help="start from a named configuration that writes the committed table "
+                        "of the same name: 'main' (the default comparison: HE1, a COMPleib "
+                        "subset, aircraft, CRM, every method, starts 0,1, timeout 30 s), "
+                        "'sweep' (all 62 COMPleib x newton, ilmi, bfgs, anderson-moore, "
+                        "timeout 60 s), 'heavy' (aircraft and CRM with the SDP methods, "
+                        "timeout 300 s), 'weights' (control-weight sweep on aircraft and "
+                        "CRM, descent methods); other options override it")
     g.add_argument("--cases", action="append", metavar="LIST",
                    help="comma-separated cases or groups: HE1-lq, HE1-h2, any COMPleib name "
-                        "(AC5, NN1, ...), aircraft[key=value,...], crm, rand[n=6,m=2,p=2,seed=0]; "
-                        "groups default, he1, compleib, small (n <= 10), all. Repeatable. "
-                        "Default: the preset's, else 'default'")
+                        "(AC5, NN1, ...), aircraft[key=value,...], crm[key=value,...], "
+                        "rand[n=6,m=2,p=2,seed=0]; groups default, he1, compleib, small "
+                        "(n <= 10), all. Repeatable. Default: the preset's, else 'default'")
     g.add_argument("--methods", action="append", metavar="LIST",
-                   help="comma-separated method labels name[key=value,...] "
-                        "(newton, ilmi, ilmi-vk, anderson-moore, levine-athans, bfgs, "
-                        "trust-exact); options go to lmi_sof.solve except the harness caps "
-                        "max_n / max_nvar (skip larger cases). Groups: all, sweep. Repeatable")
-    g.add_argument("--starts", metavar="LIST", default=None,
+                   help="comma-separated method labels name[key=value,...] with the names "
+                        "and options of lmi_sof.method_info() (see 'list'); the harness "
+                        "caps max_n / max_nvar skip larger cases. Groups: all, main, sweep, "
+                        "heavy, descent. Repeatable")
+    g.add_argument("--starts", metavar="LIST", default=None, type=_starts,
                    help="start indices, e.g. '0', '0,1', '0-3'. 0 = each method's own "
                         "initialisation (G0=None); s >= 1 = a common stabilising start gain "
                         "derived from --seed (see comparisons/starts.py)")
-    g.add_argument("--seed", type=int, default=0, help="experiment seed for start gains "
-                   "(default 0)")
+    g.add_argument("--seed", type=_integer(0), default=0,
+                   help="experiment seed for start gains (default 0)")
     g = p.add_argument_group("limits and execution")
-    g.add_argument("--timeout", type=float, default=None, metavar="S",
-                   help="per-run budget in seconds, passed to the method as time_limit; the "
-                        "child is killed at S + grace and the row says 'timeout' "
-                        "(default: the preset's, else 30)")
-    g.add_argument("--grace", type=float, default=15.0, metavar="S",
+    g.add_argument("--timeout", type=_number(0.0, strict=True), default=None, metavar="S",
+                   help="per-run budget in seconds (> 0), passed to the method as time_limit; "
+                        "the child is killed at S + grace and the row says 'timeout'; part "
+                        "of the resume key (default: the preset's, else 30)")
+    g.add_argument("--grace", type=_number(0.0, strict=False), default=15.0, metavar="S",
                    help="extra seconds before the hard kill, for interpreter start, case "
                         "build and start gain (default 15)")
-    g.add_argument("--jobs", "-j", type=int, default=None, metavar="N",
+    g.add_argument("--jobs", "-j", type=_integer(1), default=None, metavar="N",
                    help="runs at once on this machine, each in its own process with one BLAS "
                         "thread (default: 2 for the presets, else 1)")
     g.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="Dask distributed scheduler (tcp://host:port): send the runs there "
-                        "instead of running locally; workers need this package installed")
+                        "instead of running locally (needs the dask extra, pip install "
+                        "'.[dask]'; workers need this package installed)")
     g.add_argument("--isolation", choices=["worker", "run"], default="worker",
                    help="'worker' (default): each of the --jobs slots reuses one child "
                         "process, replaced after a kill or crash; 'run': a fresh child "
                         "process per run (slower start, full isolation). Dask always uses "
                         "'run'")
-    g.add_argument("--threads", type=int, default=1, metavar="N",
+    g.add_argument("--threads", type=_integer(1), default=1, metavar="N",
                    help="BLAS/OpenMP threads per run (default 1)")
+    g.add_argument("--memory", type=_number(0.0, strict=False), default=8.0, metavar="GB",
+                   help="address-space cap of each run's process in GiB (default 8; 0: no "
+                        "cap); a run over it fails as an 'error' row instead of swapping")
     g = p.add_argument_group("storage")
-    g.add_argument("--out", default="results", metavar="DIR",
-                   help="results directory (default results/)")
+    where = ("default results/local, or results with --publish" if command == "main" else
+             "default results for a preset, else results/local")
+    g.add_argument("--out", default=None, metavar="DIR",
+                   help=f"results directory ({where})")
     g.add_argument("--table", default=None, metavar="NAME",
-                   help="table (sub-directory of --out) to write (default: the preset's, "
-                        "else 'main')")
+                   help="table (sub-directory of --out) to write (default: the preset's "
+                        "name, else 'scratch')")
+    if command == "main":
+        g.add_argument("--publish", action="store_true",
+                       help="compute into the committed reference table results/main and "
+                            "rebuild results/README.md from every committed table "
+                            "(maintainers); without it main writes results/local/")
     g.add_argument("--force", action="store_true",
                    help="re-run everything, ignoring stored rows (they are replaced)")
     g.add_argument("--retry", default="", metavar="STATUSES",
@@ -80,102 +161,145 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                         "of the lmi_sof solver sources), e.g. to resume across an unrelated "
                         "edit")
     g.add_argument("--dry-run", action="store_true",
-                   help="print what would run and exit")
+                   help="print what would run and exit (writes nothing)")
 
 
 def _add_output_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", "-q", action="store_true",
-                   help="no per-run lines, no progress bar, no summary")
+                   help="no progress, no per-run lines, no summary")
     p.add_argument("--verbose", "-v", action="store_true",
-                   help="per-run lines even when output is not a terminal")
+                   help="one line per run, also when output is not a terminal (default "
+                        "there: one progress line per finished case or every 10 s)")
 
 
 def _add_report_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--tol", type=float, default=1e-3,
+    p.add_argument("--tol", type=_number(0.0, strict=False), default=1e-3,
                    help="judge tolerance: solved when J <= (1 + tol) J_best (default 1e-3)")
-    p.add_argument("--margin", type=float, default=0.0,
+    p.add_argument("--margin", type=_number(0.0, strict=False), default=0.0,
                    help="judge stability margin: spectral abscissa < -margin (default 0)")
-    p.add_argument("--atol", type=float, default=1e-10,
+    p.add_argument("--atol", type=_number(0.0, strict=False), default=1e-10,
                    help="absolute cost floor of the judge's ratio (J + atol) / (J_best + atol) "
                         "(default 1e-10)")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (all commands)."""
-    top = argparse.ArgumentParser(
+    top = _Parser(
         prog="python -m comparisons",
         description="Run SOF design methods on cases, store every outcome, report.",
         epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = top.add_subparsers(dest="command", metavar="COMMAND")
+    p = sub.add_parser("main", help="compute the default comparison on this machine, report "
+                                    "it and print the headline table",
+                       description="Compute the default comparison (resuming rows of this "
+                                   "machine and code), write its report, print the headline.")
+    _add_run_options(p, "main")
+    _add_report_options(p)
+    _add_output_options(p)
     p = sub.add_parser("run", help="run cases x methods x starts and store the rows",
                        description="Run the missing rows of a table (resumes by default).")
-    _add_run_options(p)
+    _add_run_options(p, "run")
     _add_output_options(p)
     p = sub.add_parser("report", help="regenerate DIR/README.md and figures from stored tables",
                        description="Rebuild the report from stored tables; runs nothing.")
-    p.add_argument("--out", default="results", metavar="DIR",
-                   help="results directory holding the tables (default results/)")
+    p.add_argument("--out", default=RESULTS, metavar="DIR",
+                   help="results directory holding the tables (default results/, the "
+                        "committed reference)")
     _add_report_options(p)
     _add_output_options(p)
-    p = sub.add_parser("main", help="the default job: 'run --preset main' then 'report'",
-                       description="Run the default job (resuming), then write the report.")
-    _add_run_options(p)
-    _add_report_options(p)
-    _add_output_options(p)
-    p = sub.add_parser("list", help="list cases, method groups and available methods")
+    p = sub.add_parser("list", help="list methods (with options), method groups and cases")
     p.add_argument("--cases", default="all", metavar="LIST", help="cases to list "
                    "(default all)")
     return top
 
 
-def _config(args: argparse.Namespace, default_preset: str | None) -> SweepConfig:
-    preset = dict(PRESETS.get(args.preset or default_preset or "", {}))
-    cfg = SweepConfig(**{k: v for k, v in preset.items()})
+def _config(args: argparse.Namespace, command: str) -> SweepConfig:
+    preset_name = "main" if command == "main" else args.preset
+    if command == "main" and args.preset not in (None, "main"):
+        raise ConfigError("main runs the 'main' preset; use 'run --preset "
+                          f"{args.preset}' for the others")
+    preset = dict(PRESETS.get(preset_name or "", {}))
+    cfg = SweepConfig(**preset)
+    if command == "main":
+        cfg.out = RESULTS if args.publish else LOCAL
+    elif preset_name:
+        cfg.out, cfg.table = RESULTS, preset["table"]
+    else:
+        cfg.out, cfg.table = LOCAL, "scratch"
+    if args.out is not None:
+        cfg.out = args.out
+    if args.table:
+        cfg.table = args.table
     if args.cases:
         cfg.cases = list(args.cases)
     if args.methods:
         cfg.methods = list(args.methods)
     if args.starts is not None:
-        cfg.starts = parse_starts(args.starts)
+        cfg.starts = args.starts
     if args.timeout is not None:
         cfg.timeout = args.timeout
-    if args.table:
-        cfg.table = args.table
     cfg.seed, cfg.grace = args.seed, args.grace
     if args.jobs is not None:
-        cfg.jobs = max(1, args.jobs)
-    cfg.scheduler, cfg.threads, cfg.out = args.scheduler, args.threads, args.out
-    cfg.force, cfg.isolation, cfg.code = args.force, args.isolation, args.code_version
+        cfg.jobs = args.jobs
+    cfg.threads, cfg.isolation, cfg.memory = args.threads, args.isolation, args.memory
+    cfg.force, cfg.code = args.force, args.code_version
     cfg.retry = tuple(s.strip() for s in args.retry.split(",") if s.strip())
     return cfg
+
+
+_ADDRESS = re.compile(r"^(?:[a-z][a-z0-9+]*://)?[^\s/:]+(?::\d{1,5})?/?$")
+
+
+def _scheduler(address: str):
+    """A connected Dask client, or :class:`ConfigError` (missing extra, bad or dead address)."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise ConfigError("--scheduler needs the Dask extra: pip install '.[dask]' "
+                          "(dask[distributed])") from None
+    if not _ADDRESS.match(address):
+        raise ConfigError(f"--scheduler {address!r} is not an address like tcp://host:8786")
+    try:
+        return Client(address, timeout=10)
+    except Exception as exc:  # noqa: BLE001 - any connection failure is the same message
+        raise ConfigError(f"--scheduler: cannot reach {address} within 10 s "
+                          f"({type(exc).__name__}: {str(exc).splitlines()[0][:120]})") from None
 
 
 def _dry_run(cfg: SweepConfig) -> int:
     from .store import Store
     from .sweep import plan
 
-    tasks, direct, already = plan(cfg, Store(f"{cfg.out}/{cfg.table}"))
+    tasks, direct, already = plan(cfg, Store(Path(cfg.out) / cfg.table))
     for t in tasks:
-        print(f"run   {t.case:>10} | {t.method:<22} | s={t.start}")
+        print(f"run   {t.case:>12} | {t.method:<24} | s={t.start}")
     for r in direct:
-        print(f"skip  {r['case']:>10} | {r['method']:<22} | s={r['start']} | {r['reason']}")
-    print(f"{len(tasks)} to run, {len(direct)} skipped, {already} already stored")
+        print(f"skip  {r['case']:>12} | {r['method']:<24} | s={r['start']} | {r['reason']}")
+    print(f"{len(tasks)} to run, {len(direct)} skipped, {already} already stored "
+          f"-> {Path(cfg.out) / cfg.table}")
     return 0
 
 
 def _list(args: argparse.Namespace) -> int:
     from .cases import case_info, expand_cases
-    from .methods import KNOWN_METHODS, METHOD_GROUPS, available
+    from .methods import display_rank, method_groups, method_table
 
-    avail = set(available())
-    print("methods:")
-    for name in KNOWN_METHODS:
-        print(f"  {name:<16} {'available' if name in avail else 'not available yet'}")
-    for name in sorted(avail - set(KNOWN_METHODS)):
-        print(f"  {name:<16} available")
+    table = method_table()
+    print("methods (lmi_sof.method_info()):")
+    for name in sorted(table, key=display_rank):
+        info = table[name]
+        caps = ", ".join(sorted(getattr(info, "capabilities", ())))
+        print(f"  {name:<16} {getattr(info, 'family', ''):<9} {caps}")
+        opts = getattr(info, "options", {})
+        if opts:
+            print(f"  {'':<16} options: {', '.join(opts)}")
     print("method groups:")
-    for g, ms in METHOD_GROUPS.items():
+    for g, ms in method_groups().items():
         print(f"  {g:<8} {', '.join(ms)}")
+    print("presets (run --preset NAME; write results/NAME):")
+    for name, p in PRESETS.items():
+        print(f"  {name:<8} cases {','.join(p['cases'])}; methods {','.join(p['methods'])}; "
+              f"starts {','.join(map(str, p['starts']))}; timeout {p['timeout']:g} s")
     print("cases:")
     for c in expand_cases(args.cases):
         info = case_info(c)
@@ -190,36 +314,89 @@ def _judge(args: argparse.Namespace):
     return JudgeSettings(tol=args.tol, margin=args.margin, atol=args.atol)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``python -m comparisons``."""
-    argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser().parse_args(argv)
-    if args.command is None:
-        build_parser().print_help()
-        return 2
+def _report_dir(out: str) -> Path:
+    from .report import load_tables
+
+    path = Path(out)
+    if not path.is_dir():
+        raise ConfigError(f"--out {out!r}: no such directory")
+    if not load_tables(path, quiet_probe=True):
+        raise ConfigError(f"--out {out!r}: no stored table in it (a table is a "
+                          "sub-directory with runs.parquet or runs.csv)")
+    return path
+
+
+def _format_warning(message, category, filename, lineno, line=None):
+    return f"warning: {message}\n"
+
+
+def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from .store import DamagedFileWarning
+
+    warnings.simplefilter("always", DamagedFileWarning)
+    warnings.formatwarning = _format_warning
     if args.command == "list":
         return _list(args)
     if args.command == "report":
         from .report import write_report
 
-        path = write_report(args.out, _judge(args))
+        path = write_report(_report_dir(args.out), _judge(args))
         if not args.quiet:
             print(f"report written: {path}")
         return 0
-    cfg = _config(args, "main" if args.command == "main" else None)
+    from .sweep import check_config, run_sweep
+
+    cfg = _config(args, args.command)
+    check_config(cfg)  # cheap checks before connecting anywhere
     if args.dry_run:
         return _dry_run(cfg)
+    client = None
+    if args.scheduler:
+        client = cfg.scheduler = _scheduler(args.scheduler)
     try:
-        run_sweep(cfg, quiet=args.quiet, verbose=args.verbose or None,
-                  argv=["python -m comparisons", *argv])
+        summary = run_sweep(cfg, quiet=args.quiet, verbose=args.verbose or None,
+                            argv=["python -m comparisons", *sys.argv[1:]])
     except KeyboardInterrupt:
         print("interrupted: finished rows are stored; run the same command again to resume",
               file=sys.stderr)
         return 130
+    finally:
+        if client is not None:
+            client.close()
     if args.command == "main":
-        from .report import write_report
+        from .report import headline_text, write_report
 
-        path = write_report(args.out, _judge(args))
+        out = Path(cfg.out)
+        tables = None if args.publish or args.out else [cfg.table]
+        path = write_report(out, _judge(args), tables=tables, local=not args.publish)
         if not args.quiet:
-            print(f"report written: {path}")
+            print()
+            print(headline_text(Path(cfg.out) / cfg.table, _judge(args),
+                                computed=summary.computed))
+            print(f"\nreport written: {path}")
+            if not args.publish:
+                print("reference results (committed, computed by the maintainers): "
+                      f"{Path(RESULTS) / 'README.md'}")
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``python -m comparisons``."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    prog = f"{parser.prog} {args.command}"
+    try:
+        with warnings.catch_warnings():
+            return _run(args, parser)
+    except ConfigError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        # the reader went away (``list | head``): stop quietly, like other command-line tools
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0

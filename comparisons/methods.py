@@ -1,37 +1,47 @@
-"""Method registry with parametrised names such as ``ilmi[max_sdp=200]``.
+"""Method labels such as ``ilmi[max_sdp=200]``, checked against the library's method table.
 
 A method label is ``name`` or ``name[key=value,...]`` (keys sorted in the canonical
-label). Options are passed to :func:`lmi_sof.solve` except the *harness options*
+label). ``name`` must be a row of :func:`lmi_sof.method_info`; the options are checked
+by that row's ``check_options`` before anything runs, except the *harness options*
 below, which the harness interprets itself:
 
 ``max_n``
     Size cap: cases with more states are recorded as ``skipped`` (reason given).
 ``max_nvar``
     Cap on the number of gain entries ``m * p`` (same effect).
+
+The method table is read through one function, :func:`method_table`; method groups
+(``all``, ``sweep``) are built from it, so a method added to the library appears in
+``all`` without a change here.
 """
 
 from __future__ import annotations
 
+import difflib
+import importlib
+import os
 import re
 from dataclasses import dataclass, field
 
-__all__ = ["MethodSpec", "parse_method", "parse_methods", "format_value", "KNOWN_METHODS",
-           "METHOD_GROUPS", "HARNESS_OPTIONS", "available"]
+__all__ = ["MethodSpec", "parse_method", "parse_methods", "format_value", "method_table",
+           "method_names", "method_groups", "check_method", "display_rank", "ConfigError",
+           "HARNESS_OPTIONS", "DISPLAY_ORDER", "SDP_SIZE_CAP"]
 
-#: Every method the suite knows about, in display order.
-KNOWN_METHODS = ("newton", "ilmi", "ilmi-vk", "anderson-moore", "levine-athans", "bfgs",
-                 "trust-exact")
+#: Display order of the methods the harness knows well (others follow alphabetically).
+DISPLAY_ORDER = ("newton", "ilmi", "ilmi-ls", "ilmi-vk", "anderson-moore", "levine-athans",
+                 "bfgs", "trust-exact")
 
 #: Options consumed by the harness, never passed to ``solve``.
 HARNESS_OPTIONS = frozenset({"max_n", "max_nvar"})
 
-#: Named method sets usable on the command line.
-METHOD_GROUPS: dict[str, tuple[str, ...]] = {
-    "all": ("newton", "ilmi[max_n=20]", "ilmi[accelerate=False,max_n=8,time_limit=10]",
-            "ilmi-vk[max_n=20]", "anderson-moore",
-            "levine-athans", "bfgs", "trust-exact"),
-    "sweep": ("newton", "ilmi[max_n=20]", "bfgs", "anderson-moore"),
-}
+#: State-dimension cap of the SDP methods in the ``all`` and ``sweep`` groups: one SDP
+#: with n = 20 takes about 0.1-1 s, the count grows with n, and the budget is per run.
+SDP_SIZE_CAP = 20
+
+
+class ConfigError(ValueError):
+    """A bad case, method, option or number on the command line (one-line message)."""
+
 
 _LABEL = re.compile(r"^\s*([A-Za-z0-9_.\-]+)\s*(?:\[(.*)\])?\s*$")
 
@@ -66,7 +76,7 @@ class MethodSpec:
     Attributes
     ----------
     name : str
-        Method name as registered in :func:`lmi_sof.available_methods`.
+        Method name, a key of :func:`lmi_sof.method_info`.
     options : dict
         All options from the label (harness options included).
     """
@@ -99,16 +109,16 @@ class MethodSpec:
 
 
 def parse_method(label: str) -> MethodSpec:
-    """Parse ``"name"`` or ``"name[k=v,...]"`` into a :class:`MethodSpec`.
+    """Parse ``"name"`` or ``"name[k=v,...]"`` into a :class:`MethodSpec` (syntax only).
 
     Raises
     ------
-    ValueError
+    ConfigError
         Malformed label.
     """
     match = _LABEL.match(label)
     if not match:
-        raise ValueError(f"malformed method label {label!r} (expected name or name[k=v,...])")
+        raise ConfigError(f"malformed label {label!r} (expected name or name[key=value,...])")
     name, body = match.group(1), match.group(2)
     options: dict = {}
     if body:
@@ -116,12 +126,126 @@ def parse_method(label: str) -> MethodSpec:
             if not item.strip():
                 continue
             if "=" not in item:
-                raise ValueError(f"method option {item!r} in {label!r} is not key=value")
+                raise ConfigError(f"option {item.strip()!r} in {label!r} is not key=value")
             key, value = item.split("=", 1)
+            if not key.strip():
+                raise ConfigError(f"option {item.strip()!r} in {label!r} has no name")
             options[key.strip()] = _parse_value(value)
     return MethodSpec(name=name, options=options)
 
 
+# ------------------------------------------------------------------ the method table
+def preload_methods() -> None:
+    """Import the modules named in ``COMPARISONS_PRELOAD`` (test-only methods)."""
+    for mod in filter(None, os.environ.get("COMPARISONS_PRELOAD", "").split(",")):
+        importlib.import_module(mod.strip())
+
+
+class _OpenInfo:
+    """Minimal table row for a library without ``method_info``: options are not checked."""
+
+    def __init__(self, name: str):
+        self.name, self.options, self.capabilities = name, {}, frozenset({"time_limit"})
+        self.family, self.summary = "", ""
+
+    def check_options(self, options: dict) -> dict:
+        return dict(options)
+
+
+def method_table() -> dict:
+    """The library's method table, ``{name: MethodInfo}`` (:func:`lmi_sof.method_info`).
+
+    The one place the harness asks the library which methods exist, what options they
+    take (``.options``, ``.check_options``) and what they can do (``.capabilities``).
+    """
+    import lmi_sof
+
+    preload_methods()
+    info = getattr(lmi_sof, "method_info", None)
+    if info is None:
+        try:
+            from lmi_sof.solvers.registry import method_info as info
+        except ImportError:
+            info = None
+    if info is not None:
+        return dict(info())
+    return {name: _OpenInfo(name) for name in lmi_sof.available_methods()}
+
+
+def display_rank(name: str) -> tuple:
+    """Sort key of a method name (or label) in tables and legends."""
+    base = name.split("[")[0]
+    return (DISPLAY_ORDER.index(base), "") if base in DISPLAY_ORDER else (len(DISPLAY_ORDER),
+                                                                           base)
+
+
+def method_names() -> list[str]:
+    """Every method of the table, in display order."""
+    return sorted(method_table(), key=display_rank)
+
+
+def _capped(name: str, table: dict) -> str:
+    caps = getattr(table[name], "capabilities", frozenset())
+    return f"{name}[max_n={SDP_SIZE_CAP}]" if "needs_sdp_solver" in caps else name
+
+
+def method_groups() -> dict[str, tuple[str, ...]]:
+    """Named method sets built from the method table.
+
+    ``all`` and ``main``: every method, the SDP methods capped at :data:`SDP_SIZE_CAP`
+    states (on the regional aircraft, 127 states, one ILMI run took > 150 s and 8 GB
+    before it was stopped, so the SDP methods meet the aircraft and the CRM in
+    ``heavy``); ``sweep``: Newton, ILMI (capped) and two baselines; ``heavy``: Newton
+    (the time reference) and every SDP method, uncapped; ``descent``: every method that
+    needs no SDP solver.
+    """
+    table = method_table()
+    names = sorted(table, key=display_rank)
+
+    def sdp(n):
+        return "needs_sdp_solver" in getattr(table[n], "capabilities", frozenset())
+
+    every = tuple(_capped(n, table) for n in names)
+    sweep = [n for n in ("newton", "ilmi", "bfgs", "anderson-moore") if n in table]
+    return {"all": every, "main": every,
+            "sweep": tuple(_capped(n, table) for n in sweep),
+            "heavy": tuple(n for n in names if n == "newton" or sdp(n)),
+            "descent": tuple(n for n in names if not sdp(n))}
+
+
+def _suggest(word: str, choices) -> str:
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def check_method(spec: MethodSpec, table: dict | None = None) -> MethodSpec:
+    """Check a parsed label against the method table; returns it unchanged.
+
+    Raises
+    ------
+    ConfigError
+        Unknown method (with the closest name), unknown option or bad value (the
+        library's :class:`lmi_sof.errors.OptionError` message), bad size cap.
+    """
+    from lmi_sof.errors import OptionError
+
+    table = method_table() if table is None else table
+    if spec.name not in table:
+        raise ConfigError(f"unknown method {spec.name!r}{_suggest(spec.name, table)}; "
+                          f"available: {', '.join(sorted(table, key=display_rank))}")
+    for key in HARNESS_OPTIONS & set(spec.options):
+        v = spec.options[key]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ConfigError(f"method {spec.label!r}: harness option {key} must be an "
+                              f"integer >= 0, got {v!r}")
+    try:
+        table[spec.name].check_options(spec.solve_options)
+    except (OptionError, TypeError, ValueError) as exc:
+        raise ConfigError(f"method {spec.label!r}: {exc}") from None
+    return spec
+
+
+# ---------------------------------------------------------------------- lists
 def _split_top(text: str) -> list[str]:
     """Split on commas that are not inside brackets."""
     out, depth, cur = [], 0, []
@@ -158,17 +282,18 @@ def expand_tokens(items: list[str] | str, *, groups, parse, key) -> list:
     return unique
 
 
-def parse_methods(items: list[str] | str) -> list[MethodSpec]:
-    """Parse a list of labels or group names (comma-separated entries allowed)."""
-    return expand_tokens(items, groups=METHOD_GROUPS.get, parse=parse_method,
-                         key=lambda s: s.label)
+def parse_methods(items: list[str] | str, *, check: bool = True) -> list[MethodSpec]:
+    """Parse labels or group names (comma-separated entries allowed), checked by default.
 
-
-def available() -> list[str]:
-    """Methods registered in :mod:`lmi_sof` right now (empty list if it cannot be imported)."""
-    try:
-        import lmi_sof
-
-        return list(lmi_sof.available_methods())
-    except Exception:  # noqa: BLE001 - availability probe only
-        return []
+    Raises
+    ------
+    ConfigError
+        A malformed label, unknown method or bad option (when ``check``).
+    """
+    groups = method_groups()
+    specs = expand_tokens(items, groups=groups.get, parse=parse_method, key=lambda s: s.label)
+    if check:
+        table = method_table()
+        for s in specs:
+            check_method(s, table)
+    return specs

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from .methods import KNOWN_METHODS  # noqa: E402
+from .methods import DISPLAY_ORDER, display_rank  # noqa: E402
 
 __all__ = ["method_style", "convergence_figure", "profile_figure", "time_vs_n_figure",
            "main_iterations"]
@@ -26,13 +26,13 @@ _NEUTRAL_OPTIONS = {"max_n", "max_nvar", "time_limit", "max_sdp"}
 def method_style(method: str) -> dict:
     """Colour and marker of a method label (same across every figure)."""
     base = method.split("[")[0]
-    i = KNOWN_METHODS.index(base) if base in KNOWN_METHODS else \
-        len(KNOWN_METHODS) + sum(map(ord, base)) % 3
+    i = DISPLAY_ORDER.index(base) if base in DISPLAY_ORDER else \
+        len(DISPLAY_ORDER) + sum(map(ord, base)) % 3
     # a variant (options beyond size caps and budgets) gets its own colour
     opts = method[len(base):].strip("[]").split(",") if "[" in method else []
     variant = sorted(o for o in opts if o.split("=")[0].strip() not in _NEUTRAL_OPTIONS)
     if variant:
-        i = len(KNOWN_METHODS) + sum(map(ord, ",".join(variant))) % 3
+        i = len(DISPLAY_ORDER) + sum(map(ord, ",".join(variant))) % 3
     return {"color": _COLORS[i % len(_COLORS)], "marker": _MARKERS[i % len(_MARKERS)]}
 
 
@@ -48,9 +48,11 @@ def main_iterations(trace: pd.DataFrame) -> pd.DataFrame:
 
 def convergence_figure(runs: pd.DataFrame, traces: pd.DataFrame, case: str, start: int,
                        path: Path) -> bool:
-    """``J - J_best`` against time and against iteration (log scale) for one (case, start).
+    """``J - J_best`` and ``bound - J_best`` against time and against iteration (log scale).
 
-    Returns ``False`` (and writes nothing) when no trace is available.
+    One (case, start); solid lines are the cost of the iterate, dashed lines the
+    certified upper bound of the methods that report one. Returns ``False`` (and
+    writes nothing) when no trace is available.
     """
     sel = runs[(runs["case"] == case) & (runs["start"] == start)]
     if sel.empty or traces.empty:
@@ -60,8 +62,9 @@ def convergence_figure(runs: pd.DataFrame, traces: pd.DataFrame, case: str, star
         return False
     fig, (ax_t, ax_k) = plt.subplots(1, 2, figsize=(10, 4), dpi=DPI)
     floor = max(abs(J_best), 1e-300) * 1e-15
-    drawn = 0
-    for _, r in sel.sort_values("method").iterrows():
+    drawn = bounds = 0
+    order = sorted(sel.index, key=lambda i: display_rank(str(sel.loc[i, "method"])))
+    for _, r in sel.loc[order].iterrows():
         tr = traces[traces["key"] == r["key"]]
         if tr.empty:
             continue
@@ -72,17 +75,25 @@ def convergence_figure(runs: pd.DataFrame, traces: pd.DataFrame, case: str, star
         st = method_style(r["method"])
         label = f"{r['method']} ({r['outcome']})"
         t = tr["time"].to_numpy(float) if "time" in tr else np.arange(len(tr), dtype=float)
+        k = np.arange(len(tr))
         ax_t.plot(np.maximum(t, 1e-4), gap, marker=st["marker"], ms=3, color=st["color"],
                   label=label, lw=1.2)
-        ax_k.plot(np.arange(len(tr)), gap, marker=st["marker"], ms=3, color=st["color"],
-                  label=label, lw=1.2)
+        ax_k.plot(k, gap, marker=st["marker"], ms=3, color=st["color"], label=label, lw=1.2)
+        if "bound" in tr:
+            b = pd.to_numeric(tr["bound"], errors="coerce").to_numpy(float)
+            ok = np.isfinite(b)
+            if ok.any():
+                bgap = np.maximum(b - J_best, floor)
+                ax_t.plot(np.maximum(t, 1e-4)[ok], bgap[ok], ls="--", color=st["color"], lw=1)
+                ax_k.plot(k[ok], bgap[ok], ls="--", color=st["color"], lw=1)
+                bounds += 1
         drawn += 1
     if not drawn:
         plt.close(fig)
         return False
     for ax in (ax_t, ax_k):
         ax.set_yscale("log")
-        ax.set_ylabel(r"$J - J_{best}$")
+        ax.set_ylabel(r"$J - J_{best}$" + (r" (dashed: bound $- J_{best}$)" if bounds else ""))
         ax.grid(True, which="both", alpha=0.3)
     ax_t.set_xscale("log")
     ax_t.set_xlabel("time since the method started [s] (log)")

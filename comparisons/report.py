@@ -17,7 +17,8 @@ from .judge import JudgeSettings, judge
 from .profiles import performance_profile, quality_profile
 from .store import Store
 
-__all__ = ["write_report", "load_tables", "method_summary", "case_table", "markdown_table"]
+__all__ = ["write_report", "load_tables", "method_summary", "case_table", "markdown_table",
+           "headline", "headline_text"]
 
 #: Cases that get convergence plots when present (plus every aircraft case).
 CONVERGENCE_CASES = ("HE1-lq", "HE1-h2")
@@ -25,17 +26,38 @@ CONVERGENCE_CASES = ("HE1-lq", "HE1-h2")
 _OUTCOMES = ("solved", "suboptimal", "failed", "timeout", "skipped", "error")
 
 
-def load_tables(out) -> dict[str, tuple[pd.DataFrame, pd.DataFrame, dict]]:
-    """``{table: (runs, traces, manifest)}`` for every table directory under ``out``."""
-    tables = {}
-    for d in sorted(Path(out).iterdir()) if Path(out).exists() else []:
-        if d.is_dir() and ((d / "runs.parquet").exists() or (d / "runs.csv").exists()
-                           or (d / "pending" / "rows").exists()):
+def _table_rank(name: str) -> tuple:
+    from .sweep import COMMITTED_TABLES
+
+    return (COMMITTED_TABLES.index(name), "") if name in COMMITTED_TABLES else \
+        (len(COMMITTED_TABLES), name)
+
+
+def load_tables(out, tables=None, *, quiet_probe: bool = False
+                ) -> dict[str, tuple[pd.DataFrame, pd.DataFrame, dict]]:
+    """``{table: (runs, traces, manifest)}`` for the table directories under ``out``.
+
+    ``tables`` restricts to those names. Order: the committed presets (``main``,
+    ``sweep``, ``heavy``, ...) first, then the others alphabetically. With
+    ``quiet_probe`` only the presence of a runs file is checked (nothing is read).
+    """
+    found = {}
+    root = Path(out)
+    dirs = sorted((d for d in root.iterdir() if d.is_dir()), key=lambda d: _table_rank(d.name)) \
+        if root.is_dir() else []
+    for d in dirs:
+        if tables is not None and d.name not in tables:
+            continue
+        if (d / "runs.parquet").exists() or (d / "runs.csv").exists() \
+                or (d / "pending" / "rows").exists():
+            if quiet_probe:
+                found[d.name] = None
+                continue
             st = Store(d)
             runs = st.load_runs()
             if len(runs):
-                tables[d.name] = (runs, st.load_traces(), st.manifest())
-    return tables
+                found[d.name] = (runs, st.load_traces(), st.manifest())
+    return found
 
 
 # ----------------------------------------------------------------- formatting
@@ -148,10 +170,9 @@ def _case_rank(runs: pd.DataFrame) -> pd.Series:
 
 
 def _order(runs: pd.DataFrame) -> pd.DataFrame:
-    from .methods import KNOWN_METHODS
+    from .methods import display_rank
 
-    base = runs["method"].str.split("[").str[0]
-    rank = base.map(lambda b: KNOWN_METHODS.index(b) if b in KNOWN_METHODS else 99)
+    rank = runs["method"].map(lambda m: display_rank(str(m))[0])
     return runs.assign(_c=_case_rank(runs), _m=rank).sort_values(
         ["_c", "case", "_m", "method", "start"]).drop(columns=["_c", "_m"])
 
@@ -162,9 +183,12 @@ def method_summary(runs: pd.DataFrame, reference: str = "newton") -> pd.DataFram
     The time ratio of method ``m`` on a (case, start) is ``t_m / t_reference`` over the
     pairs both solved (times floored at 1 ms); the median and the geometric mean are given.
     """
+    from .methods import display_rank
+
     out = []
     ref = runs[runs["method"] == reference].set_index(["case", "start"])
-    for m, g in runs.groupby("method", sort=False):
+    groups = sorted(runs.groupby("method", sort=False), key=lambda mg: display_rank(str(mg[0])))
+    for m, g in groups:
         counts = g["outcome"].value_counts()
         solved = g[g["success"].astype(bool)]
         rec = {"method": m, "runs": len(g)}
@@ -218,21 +242,53 @@ def _pivot(runs: pd.DataFrame, start: int) -> pd.DataFrame:
 
 
 # --------------------------------------------------------------------- report
+def _machine_line(man: dict, runs: pd.DataFrame) -> str:
+    mach = man.get("machine", {})
+    fp = man.get("machine_fingerprint", "")
+    desc = (f"`{fp}` " if fp else "") + f"({mach.get('hostname', '?')}: " \
+        f"{mach.get('cpu', mach.get('processor', '?'))}, {mach.get('cpu_count', '?')} CPUs, " \
+        f"{mach.get('platform', '?')})"
+    if "machine" in runs:
+        counts = runs["machine"].astype(str).replace({"nan": "?", "": "?"}).value_counts()
+        if len(counts) > 1 or (len(counts) == 1 and fp and counts.index[0] != fp):
+            desc += "; rows timed on " + ", ".join(f"`{k}` ({v} rows)"
+                                                   for k, v in counts.items())
+    return desc
+
+
+def _git_line(man: dict, runs: pd.DataFrame) -> str:
+    git = man.get("git", {})
+    sha = str(git.get("sha", ""))
+    if not sha:
+        return "git: not a git checkout"
+    if git.get("dirty"):
+        paths = git.get("dirty_paths") or []
+        state = "**uncommitted changes** in " + ", ".join(f"`{p}`" for p in paths[:5]) + \
+            (" ..." if len(paths) > 5 else "") if paths else "**uncommitted changes**"
+    elif git.get("dirty") is None:
+        state = "clean state unknown"
+    else:
+        state = "clean tree"
+    text = f"git `{sha[:10]}` ({state})"
+    if "git_sha" in runs:
+        shas = runs["git_sha"].astype(str).replace({"nan": ""})
+        shas = shas[shas != ""].str[:10].value_counts()
+        if len(shas) > 1:
+            text += "; rows from commits " + ", ".join(f"`{k}` ({v})" for k, v in shas.items())
+    return text
+
+
 def _env_block(man: dict, runs: pd.DataFrame) -> str:
     if not man:
         return "_no manifest stored_\n"
     v = man.get("versions", {})
-    mach = man.get("machine", {})
-    git = man.get("git", {})
     load = pd.to_numeric(runs.get("load1", pd.Series(dtype=float)), errors="coerce")
     settings = man.get("settings", {})
     threads = man.get("blas", {}).get("child_env", {}).get("OMP_NUM_THREADS", "?")
     lines = [
-        f"- stored {man.get('date', '?')}; git `{git.get('sha', '')[:10]}`"
-        f"{' (dirty tree)' if git.get('dirty') else ''}; lmi_sof code version "
+        f"- stored {man.get('date', '?')}; {_git_line(man, runs)}; lmi_sof code version "
         f"`{man.get('code_version', '?')}`",
-        f"- machine: {mach.get('platform', '?')}, {mach.get('cpu_count', '?')} CPUs; "
-        f"BLAS threads per run: {threads}"
+        f"- machine {_machine_line(man, runs)}; BLAS threads per run: {threads}"
         f"; jobs: {settings.get('jobs', '?')}; isolation: {settings.get('isolation', '?')}",
         "- versions: " + ", ".join(f"{k} {val}" for k, val in v.items() if val),
         f"- per-run budget {settings.get('timeout', '?')} s (hard kill at + "
@@ -240,8 +296,103 @@ def _env_block(man: dict, runs: pd.DataFrame) -> str:
     ]
     if load.notna().any():
         lines.append(f"- 1-min load average during the runs: median {load.median():.2f}, "
-                     f"max {load.max():.2f} (timings on a shared machine are indicative)")
+                     f"max {load.max():.2f} on {man.get('machine', {}).get('cpu_count', '?')} "
+                     "CPUs (a shared machine: timings and time ratios are indicative)")
     return "\n".join(lines) + "\n"
+
+
+# ------------------------------------------------------------------- headline
+def _headline_case(runs: pd.DataFrame, name: str) -> pd.DataFrame:
+    return runs[runs["case"].astype(str) == name]
+
+
+def headline(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """J gap to the best, iterations, time and time ratio to Newton on the headline cases.
+
+    Parameters
+    ----------
+    tables : dict
+        ``{table name: judged runs}``; for each case and method the row comes from the
+        first table (in the given order) holding a run of it that was not skipped, and
+        its time ratio is to Newton's run in that same table (same machine and load).
+        ``J_best`` is the best over all the given tables. Start 0 (each method's own
+        initialisation) where present.
+    """
+    from .cases import HEADLINE_CASES
+    from .methods import display_rank
+
+    recs = []
+    for case in HEADLINE_CASES:
+        parts = {t: _headline_case(r, case) for t, r in tables.items()}
+        parts = {t: r for t, r in parts.items() if len(r)}
+        if not parts:
+            continue
+        best = min(float(np.nanmin(pd.to_numeric(r["J_best"], errors="coerce")))
+                   if pd.to_numeric(r["J_best"], errors="coerce").notna().any() else np.inf
+                   for r in parts.values())
+        seen = set()
+        methods = sorted({m for r in parts.values() for m in r["method"]},
+                         key=lambda m: display_rank(str(m)))
+        for m in methods:
+            base = str(m).split("[")[0]
+            if base in seen:
+                continue
+            for tname, r in parts.items():
+                s0 = int(r["start"].min())
+                h = r[(r["method"] == m) & (r["start"] == s0)]
+                if h.empty or h.iloc[0]["outcome"] == "skipped":
+                    continue
+                row = h.iloc[0]
+                newton = r[(r["method"] == "newton") & (r["start"] == s0)]
+                t = float(row.get("time", np.nan))
+                tn = float(newton.iloc[0]["time"]) if len(newton) and \
+                    newton.iloc[0]["outcome"] != "skipped" else np.nan
+                J = float(row["J_check"])
+                gap = (J - best) / best if np.isfinite(J) and best > 0 else \
+                    (0.0 if np.isfinite(J) and J == best else np.nan)
+                recs.append({"case": case, "method": base, "outcome": row["outcome"],
+                             "J": J, "J gap": gap, "iter": row.get("nit"), "time": t,
+                             "t/t_newton": t / tn if tn > 0 and np.isfinite(t) else np.nan,
+                             "table": tname, "start": s0})
+                seen.add(base)
+                break
+    return pd.DataFrame(recs)
+
+
+def _fmt_headline(h: pd.DataFrame) -> pd.DataFrame:
+    out = pd.DataFrame({
+        "case": h["case"], "method": h["method"], "outcome": h["outcome"],
+        "J": [_num(v, 8) if np.isfinite(v) else "" for v in h["J"]],
+        "J/J_best - 1": [("0" if g == 0 else f"{g:.2g}") if np.isfinite(g) else ""
+                         for g in h["J gap"]],
+        "iter": [_int(v) for v in h["iter"]],
+        "time [s]": [_num(v, 3) for v in h["time"]],
+        "t/t_newton": [_num(v, 3) for v in h["t/t_newton"]],
+        "table": h["table"]})
+    return out
+
+
+def headline_text(table, settings: JudgeSettings | None = None, *, computed: int | None = None
+                  ) -> str:
+    """The headline of one stored table as plain text (what ``main`` prints at the end)."""
+    st = Store(table)
+    runs = st.load_runs()
+    if not len(runs):
+        return "headline: no rows stored"
+    judged = judge(runs, settings)
+    summ = method_summary(judged)
+    cols = ["method", "runs", "solved", "suboptimal", "failed", "timeout", "skipped",
+            "median t/t_newton"]
+    lines = [f"Headline of {table} ({len(runs)} rows"
+             + (f", {computed} runs computed by this command" if computed is not None else "")
+             + "): per method, solved runs and the median time ratio to Newton",
+             summ[[c for c in cols if c in summ]].to_string(index=False), ""]
+    h = headline({Path(table).name: judged})
+    if len(h):
+        lines += ["Headline cases (start 0, each method's own initialisation; J/J_best - 1 "
+                  "relative to the best J of the case in this table):",
+                  _fmt_headline(h).drop(columns=["table"]).to_string(index=False)]
+    return "\n".join(lines)
 
 
 def _section(name: str, runs: pd.DataFrame, traces: pd.DataFrame, man: dict, out: Path,
@@ -299,8 +450,20 @@ def _section(name: str, runs: pd.DataFrame, traces: pd.DataFrame, man: dict, out
     return md
 
 
-def write_report(out="results", settings: JudgeSettings | None = None) -> Path:
+def write_report(out="results", settings: JudgeSettings | None = None, *,
+                 tables=None, local: bool = False) -> Path:
     """Regenerate ``<out>/README.md`` and its PNG figures from the stored tables.
+
+    Parameters
+    ----------
+    out : str or Path
+        Results directory (its table sub-directories are read).
+    settings : JudgeSettings, optional
+    tables : list of str, optional
+        Only these tables (default every table found).
+    local : bool
+        The report of a run on this machine (``main`` without ``--publish``), not the
+        committed reference; said so at the top.
 
     Returns
     -------
@@ -310,13 +473,26 @@ def write_report(out="results", settings: JudgeSettings | None = None) -> Path:
     settings = JudgeSettings() if settings is None else settings
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    tables = load_tables(out)
-    md = ["# Method comparison results", "",
-          "Generated by `python -m comparisons report` from the stored tables in this "
-          "directory (nothing is re-run). Do not edit by hand.", "",
-          "Reproduce: `python -m comparisons main` (default job: run the `main` table, then "
-          "this report); full COMPleib sweep: `python -m comparisons run --preset sweep && "
-          "python -m comparisons report`.", "",
+    tables = load_tables(out, tables)
+    if local:
+        intro = ["# Method comparison: your run", "",
+                 "Generated by `python -m comparisons main` from the rows computed on this "
+                 "machine (`results/local/`, not committed). The committed reference results, "
+                 "computed by the maintainers, are in `results/README.md` "
+                 "(`python -m comparisons report`).", ""]
+    else:
+        intro = ["# Method comparison results", "",
+                 "Generated by `python -m comparisons report` from the committed tables in "
+                 "this directory (nothing is re-run; this is the reference). Do not edit by "
+                 "hand.", "",
+                 "Reproduce on your machine: `python -m comparisons main` computes the "
+                 "default comparison into `results/local/` and prints its headline; the "
+                 "other tables come from `python -m comparisons run --preset NAME` "
+                 "(`sweep`: all of COMPleib; `heavy`: CRM and aircraft with the SDP methods; "
+                 "`weights`: weight sweeps on the aircraft and the CRM). Maintainers "
+                 "regenerate the reference with `python -m comparisons main --publish` and "
+                 "`run --preset NAME`, then `report`.", ""]
+    md = [*intro,
           "## How success is judged", "",
           "A run *solved* its case when the harness, not the method, finds its gain "
           "stabilising (closed-loop spectral abscissa recomputed, < "
@@ -335,9 +511,18 @@ def write_report(out="results", settings: JudgeSettings | None = None) -> Path:
           "case build and start-gain derivation.", ""]
     if not tables:
         md += ["_No stored tables yet: run `python -m comparisons run` first._", ""]
-    for name, (runs, traces, man) in tables.items():
-        judged = _order(judge(runs, settings))
-        md += _section(name, judged, traces, man, out, settings)
+    judged = {name: _order(judge(runs, settings)) for name, (runs, _, _) in tables.items()}
+    h = headline(judged)
+    if len(h):
+        md += ["## Headline", "",
+               "Start 0 (each method's own initialisation). `J/J_best - 1`: relative excess "
+               "over the best stable J of the case over every method, start and table shown "
+               "here; "
+               "`t/t_newton`: time over Newton's time in the same table (same machine, same "
+               "sweep); `table`: the section the row comes from (machine and load there).", "",
+               markdown_table(_fmt_headline(h)), ""]
+    for name, (_, traces, man) in tables.items():
+        md += _section(name, judged[name], traces, man, out, settings)
     path = out / "README.md"
     path.write_text("\n".join(md))
     return path

@@ -12,7 +12,9 @@ then says ``timeout``):
     A fresh child ``python -m comparisons.worker TASK RESULT`` per run (also what Dask
     workers use: nothing is left running on a cluster between runs).
 
-Children run with one BLAS/OpenMP thread (:data:`THREAD_ENV`). The local pool is a
+Children run with one BLAS/OpenMP thread (:data:`THREAD_ENV`) and, when ``memory`` is
+given, an address-space limit (``RLIMIT_AS``): a run that would take the shared machine's
+memory fails in its own process (an ``error`` row) instead. The local pool is a
 :class:`concurrent.futures.ThreadPoolExecutor` whose threads only wait on their
 child processes: the computing happens in ``jobs`` separate processes.
 """
@@ -138,10 +140,25 @@ def _kill(proc: subprocess.Popen) -> None:
         pass
 
 
-def _spawn(args: list[str], threads: int, stdin, stdout, stderr) -> subprocess.Popen:
+def _limit_memory(gb: float | None):
+    """``preexec_fn`` capping the child's address space at ``gb`` GiB (``None``: no cap)."""
+    if not gb:
+        return None
+
+    def apply():  # runs in the child between fork and exec
+        import resource
+
+        limit = int(gb * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    return apply
+
+
+def _spawn(args: list[str], threads: int, stdin, stdout, stderr,
+           memory: float | None = None) -> subprocess.Popen:
     proc = subprocess.Popen([sys.executable, "-m", "comparisons.worker", *args], stdin=stdin,
                             stdout=stdout, stderr=stderr, env=_child_env(threads),
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_limit_memory(memory))
     with _LIVE_LOCK:
         _LIVE.add(proc)
     return proc
@@ -152,8 +169,10 @@ def _forget(proc: subprocess.Popen) -> None:
         _LIVE.discard(proc)
 
 
-def run_isolated(task: RunTask, threads: int = 1) -> Outcome:
+def run_isolated(task: RunTask, threads: int = 1, memory: float | None = None) -> Outcome:
     """Run ``task`` in a fresh child process, killed at ``task.limit`` seconds.
+
+    ``memory``: address-space cap of the child in GiB (``None``: none).
 
     Never raises for a failing run: crashes, kills and bad output become rows with
     ``status`` ``error`` or ``timeout``.
@@ -166,7 +185,7 @@ def run_isolated(task: RunTask, threads: int = 1) -> Outcome:
         with open(task_path, "w") as fh:
             json.dump(task.payload(), fh)
         proc = _spawn([task_path, result_path], threads, subprocess.DEVNULL, subprocess.PIPE,
-                      subprocess.PIPE)
+                      subprocess.PIPE, memory)
         try:
             _, err = proc.communicate(timeout=task.limit)
         except subprocess.TimeoutExpired:
@@ -193,10 +212,12 @@ class WorkerProcess:
     ----------
     threads : int
         BLAS threads of the child.
+    memory : float, optional
+        Address-space cap of the child in GiB.
     """
 
-    def __init__(self, threads: int = 1):
-        self.threads = threads
+    def __init__(self, threads: int = 1, memory: float | None = None):
+        self.threads, self.memory = threads, memory
         self.proc: subprocess.Popen | None = None
         self.tmp = tempfile.mkdtemp(prefix="cmp-worker-")
         self.log_path = os.path.join(self.tmp, "stderr.log")
@@ -205,7 +226,7 @@ class WorkerProcess:
         if self.proc is None or self.proc.poll() is not None:
             self.log = open(self.log_path, "ab")  # noqa: SIM115 - lives as long as the child
             self.proc = _spawn(["--serve"], self.threads, subprocess.PIPE, subprocess.PIPE,
-                               self.log)
+                               self.log, self.memory)
         return self.proc
 
     def _stderr_tail(self) -> str:
@@ -289,7 +310,7 @@ def kill_all() -> None:
 
 
 def execute(tasks: Iterable[RunTask], *, jobs: int = 1, scheduler=None, threads: int = 1,
-            isolation: str = "worker") -> Iterator[Outcome]:
+            isolation: str = "worker", memory: float | None = None) -> Iterator[Outcome]:
     """Run ``tasks`` and yield outcomes as they finish (in completion order).
 
     Parameters
@@ -304,21 +325,23 @@ def execute(tasks: Iterable[RunTask], *, jobs: int = 1, scheduler=None, threads:
         BLAS threads per child.
     isolation : {"worker", "run"}
         Reusable child per slot, or a fresh child per run (see module docstring).
+    memory : float, optional
+        Address-space cap of each child in GiB (``None``: none).
     """
     tasks = list(tasks)
     if isolation not in ISOLATION:
         raise ValueError(f"isolation must be one of {ISOLATION}, got {isolation!r}")
     if scheduler is not None:
-        yield from _execute_dask(tasks, scheduler, threads)
+        yield from _execute_dask(tasks, scheduler, threads, memory)
         return
     slots: list[WorkerProcess] = []
     local = threading.local()
 
     def work(task: RunTask) -> Outcome:
         if isolation == "run":
-            return run_isolated(task, threads)
+            return run_isolated(task, threads, memory)
         if not hasattr(local, "worker"):
-            local.worker = WorkerProcess(threads)
+            local.worker = WorkerProcess(threads, memory)
             slots.append(local.worker)
         return local.worker.run(task)
 
@@ -341,13 +364,15 @@ def execute(tasks: Iterable[RunTask], *, jobs: int = 1, scheduler=None, threads:
             w.close()
 
 
-def _execute_dask(tasks: list[RunTask], scheduler, threads: int) -> Iterator[Outcome]:
+def _execute_dask(tasks: list[RunTask], scheduler, threads: int,
+                  memory: float | None) -> Iterator[Outcome]:
     from dask.distributed import Client
     from dask.distributed import as_completed as dask_completed
 
     client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
     try:
-        futures = [client.submit(run_isolated, t, threads, pure=False, key=f"run-{t.key}")
+        futures = [client.submit(run_isolated, t, threads, memory, pure=False,
+                                 key=f"run-{t.key}")
                    for t in tasks]
         try:
             for fut in dask_completed(futures):

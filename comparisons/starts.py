@@ -3,12 +3,13 @@
 Start index ``s``:
 
 * ``s = 0``: ``G0 = None`` -- each method uses its own initialisation (Newton's
-  shift continuation, the LMI methods' phase 0/1, ...).
+  start portfolio, the LMI methods' phase 0/1, ...).
 * ``s >= 1``: a stabilising gain derived from a seed. The base gain ``G_stab`` is
-  the first stabilising gain of Newton's shift continuation
-  (``lmi_sof.solve(prob, "newton", maxiter=0)``), or ``G = 0`` when the plant is
-  already stable. In the free parameters ``θ`` of the admissible gain set (structure
-  mask and finite-cost constraint respected) the start is
+  the model's known stabilising gain if it has one, ``G = 0`` (or the particular gain)
+  when that already stabilises, else the gain of :func:`lmi_sof.stabilize` (shift
+  homotopy, then minimisation of the spectral abscissa; seed 0, so reproducible).
+  In the free parameters ``θ`` of the admissible gain set (structure mask and
+  finite-cost constraint respected) the start is
   ``θ0 = θ_stab + δ max(1, ||θ_stab||) z / ||z||`` with ``z ~ N(0, I)`` drawn from
   ``numpy.random.default_rng([seed, s, crc32(case)])``, ``δ = 0.3`` halved until
   the closed loop is stable (at most 30 halvings; ``δ = 0`` gives ``G_stab``).
@@ -67,26 +68,29 @@ def _stable(prob, G) -> bool:
         return False
 
 
-def base_gain(prob, time_limit: float | None = None) -> tuple[np.ndarray | None, str]:
-    """The unperturbed stabilising gain ``G_stab`` and how it was found."""
+def _stabilizer():
+    """``lmi_sof.stabilize`` (the library's first-stabilising-gain search)."""
     import lmi_sof
 
+    fn = getattr(lmi_sof, "stabilize", None)
+    if fn is None:
+        from lmi_sof.solvers.descent.stabilize import stabilize as fn
+    return fn
+
+
+def base_gain(prob, time_limit: float | None = None) -> tuple[np.ndarray | None, str]:
+    """The unperturbed stabilising gain ``G_stab`` and how it was found."""
     if "G_stab" in prob.meta and _stable(prob, prob.meta["G_stab"]):
         return np.asarray(prob.meta["G_stab"], float), "known stabilising gain of the model"
     param = prob.parametrization
     G_zero = param.gain(np.zeros(param.size))
     if _stable(prob, G_zero):
         return G_zero, "open loop (or particular gain) already stable"
-    opts = {"maxiter": 0}
-    if time_limit is not None:
-        opts["time_limit"] = time_limit
-    res = lmi_sof.solve(prob, "newton", G0=None, **opts)
-    G = res.get("info", {}).get("first_stabilizing_gain")
-    if G is None and np.all(np.isfinite(res.G)):
-        G = res.G
+    res = _stabilizer()(prob, time_limit=time_limit, seed=0)
+    G = getattr(res, "G", None)
     if G is None or not _stable(prob, G):
         return None, f"no stabilising base gain: {res.status}: {res.message}"
-    return np.asarray(G, float), "first stabilising gain of Newton's shift continuation"
+    return np.asarray(G, float), f"lmi_sof.stabilize ({res.method})"
 
 
 def make_start(prob, case: str, start: int, seed: int,

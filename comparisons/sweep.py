@@ -1,46 +1,87 @@
-"""A sweep: plan the runs of cases x methods x starts, run the missing ones, store each row.
+"""A sweep: check and plan the runs of cases x methods x starts, run the missing ones, store rows.
 
-Rows that need no child process (unavailable case, size cap) are written at once
-with status ``skipped``. Everything else runs through :func:`comparisons.runner.execute`.
+Everything is checked before anything runs or is written (:func:`check_config`): case
+labels, method labels and options (against :func:`lmi_sof.method_info`), starts, budget.
+Rows that need no child process (unavailable case, size cap) are written at once with
+status ``skipped``. Everything else runs through :func:`comparisons.runner.execute`,
+longest expected runs first so the last minutes do not leave a core idle.
 """
 
 from __future__ import annotations
 
-import sys
+import math
 import time
 from collections import Counter
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from .cases import CaseSpec, CaseUnavailable, build, case_hash, case_info, expand_cases
-from .methods import MethodSpec, parse_methods
-from .runner import Outcome, RunTask, execute
-from .store import Store, code_version, run_key
+from .methods import ConfigError, MethodSpec, parse_methods
+from .progress import Progress, fmt_duration
+from .runner import ISOLATION, Outcome, RunTask, execute
+from .store import Store, code_version, environment, machine_fingerprint, run_key
 
-__all__ = ["SweepConfig", "SweepSummary", "plan", "run_sweep", "PRESETS", "parse_starts"]
+__all__ = ["SweepConfig", "SweepSummary", "plan", "run_sweep", "PRESETS", "parse_starts",
+           "check_config", "RESULTS", "LOCAL", "COMMITTED_TABLES", "KNOWN_STATUSES"]
 
-#: Named configurations: ``main`` (the default job) and ``sweep`` (the full COMPleib sweep).
+_ROOT = Path(__file__).resolve().parent.parent
+#: The committed results directory (the reference tables ``report`` renders).
+RESULTS = "results"
+#: Where uncommitted runs go: ``main`` without ``--publish``, ``run`` without ``--table``.
+LOCAL = "results/local"
+
+#: Named configurations; each writes the committed table of the same name under ``results/``.
+#: ``main``: the default comparison (HE1 both weightings, a COMPleib subset, the regional
+#: aircraft, the CRM; every method, SDP methods up to the aircraft's size).
+#: ``sweep``: all 62 COMPleib problems x Newton, ILMI and two baselines.
+#: ``heavy``: the aircraft and the CRM (277 states) with the SDP methods.
+#: ``weights``: the aircraft and the CRM under control weights x0.1, x1, x10 (descent methods).
 PRESETS: dict[str, dict] = {
-    "main": {"table": "main", "cases": ["default"], "methods": ["all"], "starts": [0, 1],
+    "main": {"table": "main", "cases": ["default"], "methods": ["main"], "starts": [0, 1],
              "timeout": 30.0, "jobs": 2},
     "sweep": {"table": "sweep", "cases": ["compleib"], "methods": ["sweep"], "starts": [0],
               "timeout": 60.0, "jobs": 2},
+    "heavy": {"table": "heavy", "cases": ["aircraft", "crm"], "methods": ["heavy"],
+              "starts": [0], "timeout": 300.0, "jobs": 2},
+    "weights": {"table": "weights", "cases": ["weights"], "methods": ["descent"],
+                "starts": [0], "timeout": 60.0, "jobs": 2},
 }
+
+#: Names of the committed tables (those the presets write).
+COMMITTED_TABLES = tuple(PRESETS)
+
+#: Statuses a stored row can have (``--retry`` accepts these).
+KNOWN_STATUSES = ("converged", "max_iterations", "time_limit", "stalled", "not_stabilizing",
+                  "no_stabilizing_gain", "infinite_cost", "destabilized", "infeasible",
+                  "solver_error", "uncertified", "unsupported", "timeout", "skipped", "error")
 
 
 def parse_starts(text: str) -> list[int]:
-    """``"0,1"`` or ``"0-2"`` or ``"3"`` -> list of start indices."""
+    """``"0,1"`` or ``"0-2"`` or ``"3"`` -> sorted unique start indices.
+
+    Raises
+    ------
+    ConfigError
+        Not a list of integers >= 0 / ranges ``a-b`` with ``a <= b``, or empty.
+    """
     out: list[int] = []
     for part in str(text).split(","):
         part = part.strip()
         if not part:
             continue
-        if "-" in part:
-            a, b = part.split("-", 1)
-            out.extend(range(int(a), int(b) + 1))
-        else:
-            out.append(int(part))
-    if any(s < 0 for s in out):
-        raise ValueError("start indices must be >= 0")
+        a, sep, b = part.partition("-")
+        try:
+            lo, hi = (int(a), int(b)) if sep else (int(part), int(part))
+        except ValueError:
+            raise ConfigError(f"start {part!r} is not an integer >= 0 or a range a-b "
+                              "(e.g. '0', '0,1', '0-3')") from None
+        if lo < 0:
+            raise ConfigError(f"start {part!r}: start indices are >= 0")
+        if hi < lo:
+            raise ConfigError(f"start range {part!r} is empty (write {hi}-{lo})")
+        out.extend(range(lo, hi + 1))
+    if not out:
+        raise ConfigError(f"no start index in {text!r}")
     return sorted(set(out))
 
 
@@ -58,11 +99,12 @@ class SweepConfig:
     scheduler: object = None
     threads: int = 1
     isolation: str = "worker"
-    out: str = "results"
-    table: str = "main"
+    out: str = LOCAL
+    table: str = "scratch"
     force: bool = False
     retry: tuple[str, ...] = ()
     code: str | None = None
+    memory: float | None = 8.0
 
 
 @dataclass
@@ -75,13 +117,68 @@ class SweepSummary:
     counts: Counter
     wall: float
     table: str
+    path: Path | None = None
+    computed: int = 0
 
 
-def plan(cfg: SweepConfig, store: Store) -> tuple[list[RunTask], list[dict], int]:
-    """Tasks to run, rows to record without running, and the number already stored."""
+def _finite(name: str, value, low: float, strict: bool) -> None:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and \
+        math.isfinite(value) and (value > low if strict else value >= low)
+    if not ok:
+        raise ConfigError(f"{name} must be a finite number {'>' if strict else '>='} {low:g}, "
+                          f"got {value!r}")
+
+
+def check_config(cfg: SweepConfig) -> tuple[list[CaseSpec], list[MethodSpec]]:
+    """Check every part of ``cfg``; the expanded cases and methods.
+
+    Raises
+    ------
+    ConfigError
+        The first problem found, in one line.
+    """
+    _finite("--timeout", cfg.timeout, 0.0, strict=True)
+    _finite("--grace", cfg.grace, 0.0, strict=False)
+    for name, v in (("--jobs", cfg.jobs), ("--threads", cfg.threads)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
+    if cfg.memory is not None:
+        _finite("--memory", cfg.memory, 0.0, strict=False)
+    if cfg.isolation not in ISOLATION:
+        raise ConfigError(f"--isolation must be one of {', '.join(ISOLATION)}")
+    starts = list(cfg.starts)
+    if not starts or any(isinstance(s, bool) or not isinstance(s, int) or s < 0
+                         for s in starts):
+        raise ConfigError(f"starts must be integers >= 0, got {starts!r}")
+    bad = [s for s in cfg.retry if s not in KNOWN_STATUSES]
+    if bad:
+        raise ConfigError(f"--retry: unknown status {bad[0]!r}; statuses: "
+                          f"{', '.join(KNOWN_STATUSES)}")
+    name = str(cfg.table)
+    if not name or name.startswith(".") or any(c in name for c in "/\\") or name == "pending":
+        raise ConfigError(f"--table must be a plain directory name, got {name!r}")
+    cases = expand_cases(cfg.cases)
+    methods = parse_methods(cfg.methods)
+    if not cases:
+        raise ConfigError("no case given")
+    if not methods:
+        raise ConfigError("no method given")
+    return cases, methods
+
+
+def plan(cfg: SweepConfig, store: Store, *, machine: str | None = None,
+         git: dict | None = None) -> tuple[list[RunTask], list[dict], int]:
+    """Tasks to run, rows to record without running, and the number already stored.
+
+    Raises
+    ------
+    ConfigError
+        See :func:`check_config` (also a case whose parameters fail to build).
+    """
+    cases, methods = check_config(cfg)
     code = cfg.code or code_version()
-    cases: list[CaseSpec] = expand_cases(cfg.cases)
-    methods: list[MethodSpec] = parse_methods(cfg.methods)
+    machine = machine_fingerprint() if machine is None else machine
+    git = git or {}
     stored = store.load_runs()
     done: set[str] = set()
     if len(stored) and not cfg.force:
@@ -96,12 +193,15 @@ def plan(cfg: SweepConfig, store: Store) -> tuple[list[RunTask], list[dict], int
             chash, info, why = "unavailable", case_info(case), str(exc)
         for mspec in methods:
             for s in cfg.starts:
-                key = run_key(case.name, chash, mspec.label, s, cfg.seed, code)
+                key = run_key(case.name, chash, mspec.label, s, cfg.seed, code,
+                              timeout=cfg.timeout, machine=machine)
                 if key in done:
                     already += 1
                     continue
                 ident = {"family": case.family, "case_hash": chash, "code_version": code,
-                         "method_name": mspec.name, **info}
+                         "method_name": mspec.name, "machine": machine,
+                         "git_sha": git.get("sha", ""), "git_dirty": git.get("dirty"),
+                         **info}
                 base = {**ident, "key": key, "case": case.name, "method": mspec.label,
                         "start": s, "seed": cfg.seed, "timeout": cfg.timeout}
                 skip = why or (mspec.skip_reason(info["n"], info["m"], info["p"])
@@ -115,74 +215,102 @@ def plan(cfg: SweepConfig, store: Store) -> tuple[list[RunTask], list[dict], int
     return tasks, direct, already
 
 
-def _line(row: dict) -> str:
-    J = row.get("J_check", row.get("J"))
-    J = f"J={J:.6g}" if isinstance(J, float) else "J=-"
-    t = row.get("time")
-    t = f"{t:.3g} s" if isinstance(t, float) else "-"
-    return (f"{row['case']:>10} | {row['method']:<22} | s={row['start']} | "
-            f"{row.get('status', '?'):<16} | {J:<14} | {t:>9} | nit={row.get('nit', '-')}")
+def _history(store: Store, out: str) -> dict:
+    """``{(case, method): median process wall time}`` from this table and the committed ones."""
+    import pandas as pd
+
+    frames = []
+    paths = {store.path.resolve()}
+    for name in COMMITTED_TABLES:
+        for base in (Path(out), _ROOT / RESULTS):
+            paths.add((base / name).resolve())
+    for p in paths:
+        if (p / "runs.parquet").exists() or (p / "runs.csv").exists():
+            try:
+                frames.append(Store(p).load_runs(include_pending=False))
+            except Exception:  # noqa: BLE001 - an estimate only
+                pass
+    frames = [f for f in frames if len(f) and "proc_wall" in f]
+    if not frames:
+        return {}
+    df = pd.concat(frames, ignore_index=True)
+    t = pd.to_numeric(df["proc_wall"], errors="coerce")
+    hist = t.groupby([df["case"], df["method"].astype(str).str.split("[").str[0]]).median()
+    exact = t.groupby([df["case"], df["method"]]).median()
+    return {**hist.dropna().to_dict(), **exact.dropna().to_dict()}
 
 
 def run_sweep(cfg: SweepConfig, *, quiet: bool = False, verbose: bool | None = None,
-              argv: list[str] | None = None) -> SweepSummary:
-    """Plan, run and store a sweep; consolidate the table at the end (also on interrupt).
+              argv: list[str] | None = None, stream=None) -> SweepSummary:
+    """Check, plan, run and store a sweep; consolidate the table at the end (also on interrupt).
 
     Parameters
     ----------
     cfg : SweepConfig
     quiet : bool
-        No per-run lines and no progress bar.
+        No output at all.
     verbose : bool, optional
-        Per-run lines even when stdout is not a terminal (default: only on a terminal).
+        Per-run lines (default: only on a terminal; elsewhere one progress line per
+        finished case or every 10 s).
     argv : list of str, optional
         Command line recorded in the manifest.
+
+    Raises
+    ------
+    ConfigError
+        Before anything is written.
     """
     t0 = time.perf_counter()
-    store = Store(f"{cfg.out}/{cfg.table}")
-    tty = sys.stdout.isatty()
-    lines = not quiet and (tty if verbose is None else verbose)
-    tasks, direct, already = plan(cfg, store)
+    store = Store(Path(cfg.out) / cfg.table)
+    env = environment()
+    tasks, direct, already = plan(cfg, store, machine=env["machine_fingerprint"],
+                                  git=env["git"])
+    history = _history(store, cfg.out)
+    prog = Progress(cfg.table, tasks, 1 if cfg.scheduler is None and cfg.jobs <= 1
+                    else cfg.jobs, history=history, quiet=quiet, lines=verbose, stream=stream)
+    # longest expected runs first: the short ones fill the gaps at the end
+    tasks.sort(key=lambda t: -prog.est.expected[t.key])
     settings = {k: v for k, v in cfg.__dict__.items() if k != "scheduler"}
     settings["scheduler"] = None if cfg.scheduler is None else str(cfg.scheduler)
     if tasks or direct:  # a no-op resume must not re-attribute stored rows to this checkout
-        store.write_manifest(argv or [], settings)
+        store.path.mkdir(parents=True, exist_ok=True)
+        _ignore_local(Path(cfg.out))
+        store.write_manifest(argv or [], settings, env=env)
     counts: Counter = Counter()
-    emit = print
-    bar = None
-    if not quiet and tty and tasks:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(tasks), unit="run", dynamic_ncols=True, leave=False)
-        emit = bar.write
-    if lines or not quiet:
-        print(f"[{cfg.table}] {len(tasks)} to run, {len(direct)} skipped without running, "
-              f"{already} already stored -> {store.path}", file=sys.stdout, flush=True)
+    prog.header(f"{len(tasks)} to run, {len(direct)} skipped without running, "
+                f"{already} already stored -> {store.path}")
     try:
         for row in direct:
             store.add(row)
             counts[row["status"]] += 1
-            if lines:
-                emit(_line(row))
+            prog.run_line(row)
         for out in execute(tasks, jobs=cfg.jobs, scheduler=cfg.scheduler,
-                           threads=cfg.threads, isolation=cfg.isolation):
+                           threads=cfg.threads, isolation=cfg.isolation,
+                           memory=cfg.memory or None):
             _record(store, out)
             counts[out.row.get("status", "?")] += 1
-            if lines:
-                emit(_line(out.row))
-            if bar is not None:
-                bar.update(1)
+            prog.finished(out.row)
     finally:
-        if bar is not None:
-            bar.close()
+        prog.close()
         store.consolidate()
     summary = SweepSummary(len(tasks) + len(direct) + already, already,
                            len(tasks) + len(direct), counts, time.perf_counter() - t0,
-                           cfg.table)
+                           cfg.table, store.path, computed=len(tasks))
     if not quiet:
         stat = ", ".join(f"{k}: {v}" for k, v in sorted(counts.items())) or "nothing new"
-        print(f"[{cfg.table}] done in {summary.wall:.1f} s ({stat})", flush=True)
+        prog.emit(f"[{cfg.table}] computed {len(tasks)} runs in {fmt_duration(summary.wall)} "
+                  f"({stat}); {already} were already stored")
     return summary
+
+
+def _ignore_local(out: Path) -> None:
+    """Keep git from offering the uncommitted run tables (``results/local/``)."""
+    try:
+        if out.resolve() == (_ROOT / LOCAL).resolve() and not (out / ".gitignore").exists():
+            (out / ".gitignore").write_text("# runs on this machine, not the reference\n*\n"
+                                            "!.gitignore\n")
+    except OSError:
+        pass
 
 
 def _record(store: Store, out: Outcome) -> None:

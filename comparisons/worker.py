@@ -12,8 +12,6 @@ to register extra methods for tests).
 
 from __future__ import annotations
 
-import importlib
-import inspect
 import json
 import os
 import pickle
@@ -26,13 +24,12 @@ import numpy as np
 __all__ = ["run_task", "main"]
 
 
-def _accepts(func, name: str) -> bool:
-    try:
-        sig = inspect.signature(func)
-    except (TypeError, ValueError):
-        return False
-    return name in sig.parameters or any(
-        p.kind is inspect.Parameter.VAR_KEYWORD for p in sig.parameters.values())
+def _takes_time_limit(name: str) -> bool:
+    """Whether the method honours ``time_limit`` (its ``capabilities`` in the method table)."""
+    from .methods import method_table
+
+    info = method_table().get(name)
+    return info is not None and "time_limit" in getattr(info, "capabilities", ())
 
 
 def _recheck(prob, G) -> dict:
@@ -95,11 +92,10 @@ def run_task(task: dict) -> dict:
         from lmi_sof.errors import UnknownMethodError
 
         from .cases import CaseUnavailable, build, parse_case
-        from .methods import parse_method
+        from .methods import parse_method, preload_methods
         from .starts import gain_hash, make_start
 
-        for mod in filter(None, os.environ.get("COMPARISONS_PRELOAD", "").split(",")):
-            importlib.import_module(mod.strip())
+        preload_methods()
         spec = parse_case(task["case"])
         try:
             prob = build(spec)
@@ -118,15 +114,8 @@ def run_task(task: dict) -> dict:
             return {"row": row, "trace": None}
         mspec = parse_method(task["method"])
         options = dict(mspec.solve_options)
-        try:
-            from lmi_sof.solvers import _REGISTRY, _load
-
-            _load()
-            func = _REGISTRY.get(mspec.name)
-        except ImportError:
-            func = None
-        if (func is not None and task.get("timeout") and "time_limit" not in options
-                and _accepts(func, "time_limit")):
+        if (task.get("timeout") and "time_limit" not in options
+                and _takes_time_limit(mspec.name)):
             options["time_limit"] = float(task["timeout"])
         t1 = time.perf_counter()
         try:

@@ -1,0 +1,113 @@
+"""Every argument is checked before anything runs or is written: one-line errors, exit 2."""
+
+import subprocess
+import sys
+
+import pytest
+
+from comparisons.cli import main
+from comparisons.store import Store
+from comparisons.sweep import SweepConfig, plan, run_sweep
+
+_BASE = ["--cases", "HE1-lq", "--methods", "newton", "--starts", "0"]
+
+
+def _error(capsys, argv):
+    """Run the CLI in-process; return (exit status, stderr)."""
+    with pytest.raises(SystemExit) as exc:
+        raise SystemExit(main(argv))
+    return exc.value.code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--methods", "newtonn"], "unknown method 'newtonn' (did you mean 'newton'?)"),
+    (["--methods", "ilmi[foo=1]"], "foo"),
+    (["--methods", "newton[maxiter=abc]"], "maxiter"),
+    (["--methods", "newton[max_n=-2]"], "max_n"),
+    (["--methods", "newton[tol"], "malformed"),
+    (["--cases", "HE1-lqq"], "unknown case 'HE1-lqq'"),
+    (["--cases", "rand[n=4,sed=7]"], "unknown parameter 'sed' (did you mean 'seed'?)"),
+    (["--cases", "aircraft[foo=1]"], "unknown parameter 'foo'"),
+    (["--cases", "crm[bar=1]"], "unknown parameter 'bar'"),
+    (["--starts", "-1"], "--starts"),
+    (["--starts", "3-1"], "empty"),
+    (["--starts", "a"], "--starts"),
+    (["--timeout", "nan"], "--timeout"),
+    (["--timeout", "-5"], "--timeout"),
+    (["--timeout", "0"], "--timeout"),
+    (["--jobs", "0"], "--jobs"),
+    (["--retry", "timout"], "unknown status 'timout'"),
+    (["--scheduler", "not an address"], "not an address"),
+])
+def test_bad_arguments_are_one_line_errors_and_write_nothing(tmp_path, capsys, args, needle):
+    argv = ["run", *_BASE, *args, "--out", str(tmp_path / "out"), "--table", "t"]
+    code, err = _error(capsys, argv)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "error:" in lines[0] and needle in lines[0], err
+    assert not (tmp_path / "out").exists()
+
+
+def test_scheduler_without_dask_gives_the_install_hint(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails as if missing
+    code, err = _error(capsys, ["run", *_BASE, "--scheduler", "tcp://127.0.0.1:8786",
+                                "--out", str(tmp_path / "out")])
+    assert code == 2 and "pip install '.[dask]'" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_typo_in_method_exits_2_and_writes_nothing_subprocess(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "comparisons", "run", "--cases", "HE1-lq",
+                          "--methods", "newtonn", "--out", str(tmp_path / "o")],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2
+    assert out.stderr.strip().count("\n") == 0 and "newtonn" in out.stderr
+    assert out.stdout == "" and not (tmp_path / "o").exists()
+
+
+def test_report_on_missing_folder_is_an_error(tmp_path, capsys):
+    code, err = _error(capsys, ["report", "--out", str(tmp_path / "resluts")])
+    assert code == 2 and "no such directory" in err
+    assert not (tmp_path / "resluts").exists()
+
+
+def test_list_into_a_closed_pipe_is_quiet():
+    proc = subprocess.run(f"{sys.executable} -m comparisons list | head -n 2", shell=True,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0
+    assert "BrokenPipeError" not in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stdout.splitlines()) == 2
+
+
+def test_run_without_table_writes_a_scratch_table(capsys):
+    assert main(["run", *_BASE, "--dry-run"]) == 0
+    assert "results/local/scratch" in capsys.readouterr().out
+    assert main(["run", "--preset", "sweep", "--cases", "HE1-lq", "--dry-run"]) == 0
+    assert "-> results/sweep" in capsys.readouterr().out
+
+
+def test_resume_key_includes_budget_and_machine(tmp_path):
+    cfg = SweepConfig(cases=["HE1-lq"], methods=["newton"], starts=[0], timeout=5.0,
+                      out=str(tmp_path), table="t", code="test")
+    run_sweep(cfg, quiet=True)
+    st = Store(tmp_path / "t")
+    assert plan(cfg, st)[2] == 1  # same budget, same machine: stored
+    cfg.timeout = 30.0
+    tasks, _, already = plan(cfg, st)
+    assert already == 0 and len(tasks) == 1  # another budget: run again
+    cfg.timeout = 5.0
+    tasks, _, already = plan(cfg, st, machine="another-machine")
+    assert already == 0 and len(tasks) == 1
+
+
+def test_main_computes_and_prints_the_headline(tmp_path, capsys):
+    argv = ["main", "--cases", "HE1-lq", "--methods", "newton,bfgs", "--starts", "0",
+            "--out", str(tmp_path), "--code-version", "test"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "[main] 2 to run" in out and "computed 2 runs" in out
+    assert "[main] 2/2 runs" in out  # progress lines also when not on a terminal
+    assert "Headline" in out and "HE1-lq" in out and "bfgs" in out
+    assert f"report written: {tmp_path / 'README.md'}" in out
+    assert main(argv) == 0  # a second main resumes: nothing computed
+    assert "computed 0 runs" in capsys.readouterr().out
