@@ -61,6 +61,7 @@ class CostPoint:
         self._W1, self._W3, self._F1, self._F3 = W1, W3, F1, F3
         self._P, self._S = P, None
         self._Ye, self._Ze = Ye, None  # eigen-coordinate P and S (eigen path only)
+        self._Mw = None  # W W3 W^H (eigen path)
         self._grad_G = self._grad = self._hess = None
         self._pieces = None
 
@@ -93,8 +94,7 @@ class CostPoint:
     def Ze(self) -> np.ndarray:
         """Eigen-coordinate ``S`` (``S = V Ze V^H``)."""
         if self._Ze is None:
-            WF = self.lyap.W @ self._F3
-            self._Ze = self.lyap.controllability_eig(WF @ WF.conj().T)
+            self._Ze = self.lyap.controllability_eig(self._Mw)
         return self._Ze
 
     # thin products, O(n^2) per column on the eigen path
@@ -206,11 +206,13 @@ class CostModel:
             FV = F1 @ lyap.V
             Ye = lyap.observability_eig(FV.conj().T @ FV)
             WF = lyap.W @ F3
-            # J = tr(P W3) = tr((W F3)^H Ye (W F3))
-            terms = np.conj(WF) * (Ye @ WF)
+            # J = tr(P W3) = tr(Ye Mw) with Mw = W W3 W^H, kept for the covariance solve
+            Mw = WF @ WF.conj().T
+            terms = Ye * Mw.T
             J_raw = float(np.sum(terms).real)
             J_abs = float(np.sum(np.abs(terms)))
             pt = CostPoint(G_hat, G, True, 0.0, lyap.abscissa, lyap, F1=F1, F3=F3, Ye=Ye)
+            pt._Mw = Mw
         else:
             W1, W3 = F1.T @ F1, F3 @ F3.T
             P = lyap.solve_observability(W1)

@@ -104,7 +104,7 @@ class SchurLyapunov:
         return 0.5 * (X + X.T)
 
 
-def _spectral_norm(M: np.ndarray, iterations: int = 30) -> float:
+def _spectral_norm(M: np.ndarray, iterations: int = 10) -> float:
     """``||M||_2`` by power iteration on ``M^H M`` (a lower bound, tight within a few %)."""
     x = np.cos(np.arange(M.shape[1]) + 1.0)  # deterministic, not orthogonal to anything special
     x = x / np.linalg.norm(x)
@@ -116,7 +116,8 @@ def _spectral_norm(M: np.ndarray, iterations: int = 30) -> float:
         if nrm == 0.0:
             return 0.0
         x = y / nrm
-        if abs(s_new - s) <= 1e-3 * s_new:
+        # a 1 % estimate is plenty for a threshold test on κ(V)
+        if abs(s_new - s) <= 1e-2 * s_new:
             return s_new
         s = s_new
     return s
@@ -159,7 +160,8 @@ class EigenLyapunov:
             self.cond = _spectral_norm(V) * _spectral_norm(self.W)
         except np.linalg.LinAlgError:  # exactly defective
             self.W, self.cond = None, np.inf
-        self.Lo = np.conj(lam)[:, None] + lam[None, :]
+        # reciprocal once: a Newton iterate does 2 + k divisions by it
+        self.iLo = 1.0 / (np.conj(lam)[:, None] + lam[None, :])
         self.nsolve = 0
 
     @property
@@ -171,12 +173,12 @@ class EigenLyapunov:
     def observability_eig(self, Qe: np.ndarray) -> np.ndarray:
         """``Y`` of ``A'X + XA + Q = 0`` from ``Qe = V^H Q V``."""
         self.nsolve += 1
-        return -Qe / self.Lo
+        return -Qe * self.iLo
 
     def controllability_eig(self, We: np.ndarray) -> np.ndarray:
         """``Y`` of ``AX + XA' + W = 0`` from ``We = W W W^H`` (``W`` the inverse of ``V``)."""
         self.nsolve += 1
-        return -We / np.conj(self.Lo)
+        return -We * np.conj(self.iLo)
 
     def solve_observability(self, Q: np.ndarray) -> np.ndarray:
         """``A' P + P A + Q = 0`` (dense)."""
