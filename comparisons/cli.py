@@ -152,6 +152,10 @@ def _add_run_options(p: argparse.ArgumentParser, command: str) -> None:
                        help="compute into the committed reference table results/main and "
                             "rebuild results/README.md from every committed table "
                             "(maintainers); without it main writes results/local/")
+    g.add_argument("--from-head", action="store_true",
+                   help="run on a copy of the last commit (git archive HEAD into a temporary "
+                        "directory) so the rows come from exactly that commit, whatever "
+                        "uncommitted edits the working tree holds; provenance says so")
     g.add_argument("--force", action="store_true",
                    help="re-run everything, ignoring stored rows (they are replaced)")
     g.add_argument("--retry", default="", metavar="STATUSES",
@@ -266,6 +270,44 @@ def _scheduler(address: str):
                           f"({type(exc).__name__}: {str(exc).splitlines()[0][:120]})") from None
 
 
+def _reexec_from_head(argv: list[str]) -> int:
+    """Run the same command (minus ``--from-head``) on ``git archive HEAD`` of this checkout."""
+    import io
+    import json
+    import shutil
+    import subprocess
+    import tarfile
+    import tempfile
+
+    root = Path(__file__).resolve().parent.parent
+
+    def git(*a):
+        return subprocess.run(["git", *a], cwd=root, capture_output=True, timeout=60)
+
+    sha = git("rev-parse", "HEAD").stdout.decode().strip()
+    if not sha:
+        raise ConfigError("--from-head needs a git checkout of the project")
+    tar = git("archive", "--format=tar", "HEAD", "lmi_sof", "comparisons", "pyproject.toml")
+    if tar.returncode != 0:
+        raise ConfigError(f"--from-head: git archive failed: {tar.stderr.decode()[:200]}")
+    tmp = tempfile.mkdtemp(prefix="cmp-head-")
+    try:
+        with tarfile.open(fileobj=io.BytesIO(tar.stdout)) as tf:
+            tf.extractall(tmp, filter="data")
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [tmp, env.get("PYTHONPATH", "")]))
+        env["COMPARISONS_PROVENANCE"] = json.dumps(
+            {"sha": sha, "dirty": False, "dirty_paths": [], "source": "git archive HEAD"})
+        rest = [a for a in argv if a != "--from-head"]
+        proc = subprocess.Popen([sys.executable, "-m", "comparisons", *rest], env=env)
+        try:
+            return proc.wait()
+        except KeyboardInterrupt:
+            return proc.wait()
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def _dry_run(cfg: SweepConfig) -> int:
     from .store import Store
     from .sweep import plan
@@ -330,7 +372,8 @@ def _format_warning(message, category, filename, lineno, line=None):
     return f"warning: {message}\n"
 
 
-def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+def _run(args: argparse.Namespace, parser: argparse.ArgumentParser,
+         argv: list[str] | None = None) -> int:
     from .store import DamagedFileWarning
 
     warnings.simplefilter("always", DamagedFileWarning)
@@ -346,6 +389,9 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         return 0
     from .sweep import check_config, run_sweep
 
+    if args.from_head and "COMPARISONS_PROVENANCE" not in os.environ:
+        _config(args, args.command)
+        return _reexec_from_head(sys.argv[1:] if argv is None else argv)
     cfg = _config(args, args.command)
     check_config(cfg)  # cheap checks before connecting anywhere
     if args.dry_run:
@@ -391,7 +437,7 @@ def main(argv: list[str] | None = None) -> int:
     prog = f"{parser.prog} {args.command}"
     try:
         with warnings.catch_warnings():
-            return _run(args, parser)
+            return _run(args, parser, argv)
     except ConfigError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2

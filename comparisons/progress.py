@@ -139,8 +139,8 @@ class Progress:
             self.bar = tqdm(total=self.total, unit="run", dynamic_ncols=True, leave=False,
                             file=self.stream,
                             bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} "
-                                       "[{elapsed}, ETA {postfix}]")
-            self.bar.set_postfix_str(fmt_duration(self.est.eta()), refresh=True)
+                                       "[{elapsed}{postfix}]")
+            self.bar.set_postfix_str(f"ETA {fmt_duration(self.est.eta())}", refresh=True)
 
     def emit(self, text: str) -> None:
         if self.quiet:
@@ -187,7 +187,7 @@ class Progress:
         if self.quiet:
             return
         if self.bar is not None:
-            self.bar.set_postfix_str(fmt_duration(self.est.eta()), refresh=False)
+            self.bar.set_postfix_str(f"ETA {fmt_duration(self.est.eta())}", refresh=False)
             self.bar.update(1)
             return
         case_done = self.left_per_case[case] == 0

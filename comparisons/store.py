@@ -501,8 +501,16 @@ def git_state() -> dict:
     ``dirty`` is true only when the code that produces rows (:data:`CODE_PATHS`:
     the library, the harness, the project file) differs from the commit, untracked
     source files included; edits elsewhere (notes, results) do not change a row.
-    ``sha`` is empty outside a git checkout.
+    ``sha`` is empty outside a git checkout. Under ``python -m comparisons ... --from-head``
+    the code runs from ``git archive HEAD`` and the state comes from the environment
+    (``COMPARISONS_PROVENANCE``): that commit, clean by construction.
     """
+    given = os.environ.get("COMPARISONS_PROVENANCE")
+    if given:
+        try:
+            return dict(json.loads(given))
+        except ValueError:
+            pass
     sha = _git("rev-parse", "HEAD")
     if not sha:
         return {"sha": "", "dirty": None, "dirty_paths": []}

@@ -63,3 +63,41 @@ def test_cli_run_then_report(tmp_path, capsys):
     text = (tmp_path / "README.md").read_text()
     assert "HE1-lq" in text and "solved" in text
     assert (tmp_path / "x_convergence_HE1-lq_s0.png").exists()
+
+
+def test_headline_gap_iterations_and_time_ratio(tmp_path):
+    from comparisons.judge import judge
+    from comparisons.report import headline
+    from comparisons.store import Store
+
+    _fixture_table(tmp_path / "main")
+    judged = judge(Store(tmp_path / "main").load_runs())
+    h = headline({"main": judged}).set_index(["case", "method"])
+    assert list(h.index.get_level_values("case").unique()) == ["HE1-lq"]  # no aircraft here
+    np.testing.assert_allclose(h.loc[("HE1-lq", "bfgs"), "t/t_newton"], 5.0)
+    np.testing.assert_allclose(h.loc[("HE1-lq", "ilmi"), "t/t_newton"], 200.0)
+    np.testing.assert_allclose(h.loc[("HE1-lq", "bfgs"), "J gap"], 1e-4, rtol=1e-6)
+    assert h.loc[("HE1-lq", "newton"), "J gap"] == 0.0 and h.loc[("HE1-lq", "ilmi"), "iter"] == 5
+    text = write_report(tmp_path).read_text()
+    assert "## Headline" in text and "| HE1-lq | bfgs | solved |" in text
+
+
+def test_progress_lines_without_terminal():
+    import io
+
+    from comparisons.progress import Progress
+    from comparisons.runner import RunTask
+
+    tasks = [RunTask(key=f"k{i}", case=c, method=m, start=0, seed=0, timeout=5.0)
+             for i, (c, m) in enumerate([("A", "newton"), ("A", "bfgs"), ("B", "newton")])]
+    buf = io.StringIO()
+    prog = Progress("t", tasks, 1, stream=buf, every=1e9)
+    prog.header("3 to run")
+    for t in tasks:
+        prog.finished({"key": t.key, "case": t.case, "method": t.method, "start": 0})
+    prog.close()
+    lines = buf.getvalue().splitlines()
+    assert lines[0] == "[t] 3 to run"
+    done = [ln for ln in lines if "finished" in ln]
+    assert len(done) == 2 and "2/3 runs" in done[0] and "case A finished" in done[0]
+    assert "3/3 runs" in done[1] and "ETA 0 s" in done[1]
