@@ -308,7 +308,10 @@ _ROWS = (
                          "search's polishes in parallel.", nullable=True),
               OptionInfo("path", "auto", "str", "Lyapunov solves: 'eigen' coordinates, "
                          "'schur' form, or 'auto' (eigen for n >= 30 and kappa(V) <= 1e3).",
-                         choices=("auto", "eigen", "schur"))),
+                         choices=("auto", "eigen", "schur")),
+              OptionInfo("hessian", "auto", "str", "Newton direction: 'full' Hessian, 'cg' "
+                         "(truncated Newton-CG on Hessian-vector products) or 'auto' (CG "
+                         "above 100 free gain parameters).", choices=("auto", "full", "cg"))),
         _DESCENT_CAPS),
     MethodInfo(
         "anderson-moore", "lmi_sof.solvers.descent.classic:anderson_moore", "baseline",

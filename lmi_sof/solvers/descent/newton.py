@@ -68,7 +68,7 @@ def _finish(problem, frame, pol: Polished, *, info: dict, theta_start) -> SOFRes
 
 def newton(problem, G0=None, *, frame, tol: float = 1e-8, maxiter: int = 100,
            delta: float = 1e-12, continuation: str = "shift", starts="auto", seed: int = 0,
-           executor=None, path: str = "auto") -> SOFResult:
+           executor=None, path: str = "auto", hessian: str = "auto") -> SOFResult:
     """Newton's method on ``J(θ)`` with the analytic Hessian; a multi-start search without ``G0``.
 
     Parameters
@@ -98,6 +98,10 @@ def newton(problem, G0=None, *, frame, tol: float = 1e-8, maxiter: int = 100,
     path : {"auto", "eigen", "schur"}
         Lyapunov solves in eigen coordinates (well-conditioned eigenvectors, ``n >= 30``)
         or on the real Schur form.
+    hessian : {"auto", "full", "cg"}
+        Full Hessian (``k`` solves) or truncated Newton-CG on Hessian-vector products
+        (two solves each, preconditioned by the Gauss-Newton part); ``"auto"``: CG when
+        the number of free gain parameters ``k`` exceeds 100.
 
     Notes
     -----
@@ -142,7 +146,7 @@ def newton(problem, G0=None, *, frame, tol: float = 1e-8, maxiter: int = 100,
                                 message="G0 does not stabilise the closed loop (spectral "
                                         f"abscissa {pt0.abscissa:.4g})", nit=0, info=info)
         pol = polish(problem, theta0, label=label, tol=tol, maxiter=maxiter, delta=delta,
-                     time_limit=frame.remaining(), path=path)
+                     time_limit=frame.remaining(), path=path, hessian=hessian)
         _record(frame, pol, "main")
         info["first_stabilizing_gain"] = problem.parametrization.gain(theta0)
         return _finish(problem, frame, pol, info=info, theta_start=theta0)
@@ -164,7 +168,8 @@ def newton(problem, G0=None, *, frame, tol: float = 1e-8, maxiter: int = 100,
                                     f"{st.abscissa:.4g})", nit=0, x=st.theta, info=info)
 
     out = search(problem, tol=tol, maxiter=maxiter, delta=delta, starts=starts, seed=seed,
-                 time_limit=frame.remaining(), executor=executor, path=path)
+                 time_limit=frame.remaining(), executor=executor, path=path,
+                 hessian=hessian)
     st = out.stabilization
     info.update(continuation=st.continuation_stages, continuation_iterations=st.nit,
                 continuation_message=st.message, stabilization_method=st.method)

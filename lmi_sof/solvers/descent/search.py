@@ -47,6 +47,7 @@ from ...cost import CostModel
 from ...result import Status
 from .directions import anderson_moore_direction, newton_direction
 from .loop import descent
+from .newton_cg import CG_MIN_PARAMS, newton_cg_direction
 from .stabilize import StabilizationResult, _bfgs_abscissa, stabilize
 
 __all__ = ["Polished", "SearchOutcome", "search", "polish", "certify_local_minimum",
@@ -116,12 +117,18 @@ def certify_local_minimum(model: CostModel, pt, *, tol: float) -> tuple[bool, fl
 
 
 def polish(problem, theta0, *, label="", tol=1e-8, maxiter=100, delta=1e-12,
-           time_limit=None, path="auto") -> Polished:
-    """Newton from ``theta0`` (stabilising) to the common stopping rule."""
+           time_limit=None, path="auto", hessian="auto") -> Polished:
+    """Newton from ``theta0`` (stabilising) to the common stopping rule.
+
+    ``hessian``: ``"full"`` (``k`` solves, eigenvalue-modified), ``"cg"`` (truncated
+    Newton-CG on Hessian-vector products) or ``"auto"`` (CG when ``k > CG_MIN_PARAMS``).
+    """
     t0 = time.perf_counter()
     model = CostModel(problem, path=path)
     hist: list = []
-    out = descent(model, theta0, newton_direction(model, delta=delta), tol=tol,
+    use_cg = hessian == "cg" or (hessian == "auto" and problem.n_free > CG_MIN_PARAMS)
+    direc = newton_cg_direction(model) if use_cg else newton_direction(model, delta=delta)
+    out = descent(model, theta0, direc, tol=tol,
                   maxiter=maxiter, time_limit=time_limit,
                   fallback=anderson_moore_direction(model), t_start=t0, stage=label,
                   history=hist)
@@ -188,7 +195,7 @@ def _rank(p: Polished) -> tuple:
 
 
 def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0,
-           time_limit=None, executor=None, path="auto") -> SearchOutcome:
+           time_limit=None, executor=None, path="auto", hessian="auto") -> SearchOutcome:
     """Polish the start portfolio (module docstring) and return the best minimum.
 
     Parameters
@@ -206,6 +213,8 @@ def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0
         Runs the polishes (the problem must be picklable for a process pool).
     path : {"auto", "eigen", "schur"}
         Lyapunov path of the cost model.
+    hessian : {"auto", "full", "cg"}
+        Newton direction (see :func:`polish`).
 
     Returns
     -------
@@ -216,7 +225,7 @@ def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0
     deadline = None if time_limit is None else t0 + time_limit
     n_random = portfolio_size(problem.n, starts)
     rng = np.random.default_rng(seed)
-    kw = dict(tol=tol, maxiter=maxiter, delta=delta, path=path)
+    kw = dict(tol=tol, maxiter=maxiter, delta=delta, path=path, hessian=hessian)
 
     def left():
         return None if deadline is None else max(0.0, deadline - time.perf_counter())
