@@ -116,15 +116,16 @@ def run(n: int, m: int, p: int, seed: int, repeat: int, *, bfgs_cap: float | Non
     r_eig, t_schur, kind = iteration_ratio(prob, res.G, "auto", repeat)
     r_schur, _, _ = iteration_ratio(prob, res.G, "schur", max(3, repeat // 3))
     limit = None if bfgs_cap is None else bfgs_cap * t_newton
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     bf = lmi_sof.solve(prob, "bfgs", G0=G0, time_limit=limit)
-    t_bfgs = time.perf_counter() - t0
+    t_bfgs, cpu_bfgs = time.perf_counter() - t0, time.process_time() - c0
     row = {"case": f"random n={n}", "n": n, "mp": m * p, "seed": seed,
            "path": kind, "newton_iterations": res.nit, "newton_status": str(res.status),
            "t_newton_s": t_newton, "t_newton_cpu_s": cpu_newton, "t_schur_s": t_schur,
            "iteration_over_schur": r_eig, "iteration_over_schur_schur_path": r_schur,
            "bfgs_iterations": bf.nit, "bfgs_status": str(bf.status), "t_bfgs_s": t_bfgs,
-           "bfgs_over_newton": t_bfgs / t_newton,
+           "bfgs_over_newton": t_bfgs / t_newton, "t_bfgs_cpu_s": cpu_bfgs,
+           "bfgs_over_newton_cpu": cpu_bfgs / cpu_newton,
            "rel_J_difference": abs(bf.J - res.J) / res.J}
     if plain:
         t_plain, nit_plain, ok = plain_bfgs(prob, G0, time_cap=limit)
@@ -167,7 +168,8 @@ def main(argv=None) -> None:
     cols = ["case", "n", "mp", "seed", "path", "newton_iterations", "t_newton_s",
             "t_newton_cpu_s", "t_schur_s",
             "iteration_over_schur", "iteration_over_schur_schur_path", "bfgs_iterations",
-            "bfgs_status", "t_bfgs_s", "bfgs_over_newton", "plain_bfgs_over_newton",
+            "bfgs_status", "t_bfgs_s", "bfgs_over_newton", "bfgs_over_newton_cpu",
+            "plain_bfgs_over_newton",
             "rel_J_difference"]
     small = df[df.n == args.n]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
@@ -182,8 +184,10 @@ def main(argv=None) -> None:
             f"- median (one Newton iteration) / (one {args.n}×{args.n} Schur), eigen path: "
             f"**{small.iteration_over_schur.median():.2f}** (target ≤ 2.5); Schur path: "
             f"{small.iteration_over_schur_schur_path.median():.2f}",
-            f"- median (scipy BFGS with the same analytic gradient) / (Newton) wall time: "
-            f"**{small.bfgs_over_newton.median():.1f}×** (target ≥ 3); with a plain "
+            f"- median (scipy BFGS with the same analytic gradient) / (Newton), CPU time "
+            f"(one BLAS thread, so CPU time is the work done; wall time is what the other jobs "
+            f"left us): **{small.bfgs_over_newton_cpu.median():.1f}×** (target ≥ 3); wall "
+            f"time {small.bfgs_over_newton.median():.1f}×; BFGS with a plain "
             f"`solve_continuous_lyapunov` gradient: {small.plain_bfgs_over_newton.median():.1f}×",
             ""]
     if args.large:

@@ -53,13 +53,16 @@ def _finish(problem, frame, pol: Polished, *, info: dict, theta_start) -> SOFRes
     cert, dec, lam = pol.certified, pol.decrement, pol.hess_min_eig
     info.update(certified_local_minimum=bool(cert), newton_decrement=dec,
                 hessian_min_eig=lam)
-    if pt.stable:
+    if pt.stable and cert:
+        # a certified interior minimum: the infimum is attained there (locally)
+        info["infimum"] = {"not_attained": False, "kind": None, "value": float(pt.J)}
+    elif pt.stable:
         steps = [h.get("step_norm") for h in pol.history[1:2]]
         diag = diagnose(problem, pol.theta, J=pt.J, grad=model.grad(pt),
                         theta_start=theta_start, first_step=steps[0] if steps else None)
         info["infimum"] = {"not_attained": diag.not_attained, "kind": diag.kind,
                            "value": diag.value, **diag.details}
-        if diag.not_attained and not cert:
+        if diag.not_attained:
             status, message = Status.INFIMUM_NOT_ATTAINED, f"{diag.message} ({message})"
     return frame.finish(G=G, status=status, message=message, nit=pol.nit, x=pol.theta,
                         jac=model.grad(pt) if pt.stable else None, nfev=pol.nfev,

@@ -9,7 +9,8 @@ polishes a *portfolio* of starts and returns the best minimum it meets:
    gain pushed by the abscissa BFGS to a stability margin of ``1e-3 ρ(A)`` when its
    margin is smaller (``n <= 150``);
 2. ``"lqr"``: the full-state LQR gain ``K`` projected to output feedback,
-   ``G = K C^+`` (least squares ``G C ≈ K``), then onto the admissible affine gain set;
+   ``G = K C^+`` (least squares ``G C ≈ K``), then onto the admissible affine gain set
+   (``n <= 300``: the Riccati solve is a ``2n x 2n`` Schur form);
 3. ``"lqr-weighted"``: the projection weighted by the LQR closed loop's state covariance
    ``X``, ``G = K X C' (C X C')^{-1}`` (minimises ``E||K x - G C x||^2`` over the
    LQR trajectories; it is the Levine-Athans gain at ``P = X_lqr``);
@@ -247,8 +248,6 @@ def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0
                                              time.perf_counter() + 0.1 * time_limit)
                 if a < stab.abscissa:
                     cands.append(("max-margin", th))
-    for label, th in _lqr_starts(problem, weighted=problem.n <= 150):
-        cands.append((label, th))
     polished: list[Polished] = []
 
     def run(batch):
@@ -261,6 +260,7 @@ def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0
             stable.append((label, th))
         if not stable:
             return
+        first = not polished  # the first stabilising start is always polished
         if executor is not None and len(stable) > 1:
             futs = [executor.submit(_polish_job, problem, th, label, dict(kw, time_limit=left()))
                     for label, th in stable]
@@ -268,7 +268,8 @@ def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0
         else:
             results = []
             for label, th in stable:
-                if deadline is not None and time.perf_counter() >= deadline:
+                if deadline is not None and time.perf_counter() >= deadline and not (
+                        first and not results):
                     log.append({"start": label, "stabilising": True, "skipped": "time limit"})
                     continue
                 results.append(_polish_job(problem, th, label, dict(kw, time_limit=left())))
@@ -282,6 +283,10 @@ def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0
                         "certified": res.certified})
 
     run(cands)
+    # the LQR-derived starts need a Riccati solve (a 2n x 2n Hamiltonian Schur form): only
+    # up to n = 300, and only while at least half of a time limit is left
+    if problem.n <= 300 and (deadline is None or time.perf_counter() - t0 < 0.5 * time_limit):
+        run(_lqr_starts(problem, weighted=problem.n <= 150))
     if polished and n_random > 0:
         # a deterministic budget (iterations, not seconds) keeps the search reproducible
         budget = 10 * max(polished[0].nit, 5)
