@@ -398,7 +398,7 @@ def cost(problem, G) -> float:
     G = problem.check_gain(G)
     if problem.infinite_cost_reason is not None:
         return np.inf
-    if problem.parametrization.residual(G) > 1e-9 * max(1.0, float(np.abs(G).max())):
+    if not problem.parametrization.contains(G):  # the one admissible-gain test (relative)
         return np.inf
     return CostModel(problem).point(G).J
 
