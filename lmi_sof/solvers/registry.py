@@ -229,6 +229,13 @@ TIME_LIMIT = OptionInfo("time_limit", None, "float",
 _STOP_DOC = ("Relative stationarity tolerance of the common stopping rule "
              "(lmi_sof.solvers.descent.common.stationarity).")
 _DESCENT_CAPS = frozenset({"time_limit", "mask", "dyu", "multistart"})
+# Default tolerance of the line-search / trust-region baselines. Their step acceptance
+# needs a decrease of J they can resolve: at r = 1e-8 the predicted relative decrease
+# r^2/2 = 5e-17 is below the rounding of J (a trace of Lyapunov solutions, ~1e-14 relative),
+# and they stop on "precision loss" / "bad approximation" with r between 1e-8 and 1e-7
+# (HE1-h2 BFGS 4.9e-8, DIS1 trust-exact 1.4e-8, HE4 trust-exact 4.3e-8). Newton keeps
+# 1e-8: its full step is taken within rounding slack and converges quadratically.
+BASELINE_TOL = 1e-7
 
 _LMI_COMMON = (
     OptionInfo("max_sdp", 300, "int", "Cap on the number of SDPs (all phases).", low=1),
@@ -317,23 +324,20 @@ _ROWS = (
         "anderson-moore", "lmi_sof.solvers.descent.classic:anderson_moore", "baseline",
         "Anderson-Moore / Moerder-Calise descent (Gauss-Newton part of the Hessian) with a "
         "stability-preserving Armijo search.",
-        _opts(_tol(1e-8, _STOP_DOC), _maxiter(5000), TIME_LIMIT), _DESCENT_CAPS),
+        _opts(_tol(BASELINE_TOL, _STOP_DOC), _maxiter(5000), TIME_LIMIT), _DESCENT_CAPS),
     MethodInfo(
         "levine-athans", "lmi_sof.solvers.descent.classic:levine_athans", "baseline",
         "Levine-Athans fixed point, no safeguard (status 'destabilized' when a step leaves "
         "the stabilising set).",
-        _opts(_tol(1e-8, _STOP_DOC), _maxiter(2000), TIME_LIMIT), _DESCENT_CAPS),
+        _opts(_tol(BASELINE_TOL, _STOP_DOC), _maxiter(2000), TIME_LIMIT), _DESCENT_CAPS),
     MethodInfo(
         "bfgs", "lmi_sof.solvers.descent.scipy_methods:bfgs", "baseline",
         "scipy BFGS on J with the analytic gradient.",
-        # 1e-7, not 1e-8: the Wolfe line search needs a decrease of J it can resolve, and
-        # at r = 1e-8 the predicted relative decrease r^2/2 = 5e-17 is below J's rounding
-        # (HE1-h2: scipy stops with "precision loss" at r = 4.9e-8, J exact to 1e-10)
-        _opts(_tol(1e-7, _STOP_DOC), _maxiter(2000), TIME_LIMIT), _DESCENT_CAPS),
+        _opts(_tol(BASELINE_TOL, _STOP_DOC), _maxiter(2000), TIME_LIMIT), _DESCENT_CAPS),
     MethodInfo(
         "trust-exact", "lmi_sof.solvers.descent.scipy_methods:trust_exact", "baseline",
         "scipy trust-exact (More-Sorensen trust region) with the exact Hessian.",
-        _opts(_tol(1e-8, _STOP_DOC), _maxiter(500), TIME_LIMIT), _DESCENT_CAPS),
+        _opts(_tol(BASELINE_TOL, _STOP_DOC), _maxiter(500), TIME_LIMIT), _DESCENT_CAPS),
     MethodInfo(
         "ilmi", "lmi_sof.solvers.lmi.ilmi:ilmi", "lmi",
         "Iterative LMI: LQR, stabilising SOF, then convex-concave steps, every iterate the "

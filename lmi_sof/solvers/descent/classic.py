@@ -10,7 +10,7 @@ from .driver import run_descent_method
 __all__ = ["anderson_moore", "levine_athans"]
 
 
-def anderson_moore(problem, G0=None, *, frame: RunFrame | None = None, tol: float = 1e-8,
+def anderson_moore(problem, G0=None, *, frame: RunFrame | None = None, tol: float = 1e-7,
                    maxiter: int = 5000, time_limit: float | None = None) -> SOFResult:
     """Anderson-Moore / Moerder-Calise descent with a stability-preserving Armijo search.
 
@@ -25,7 +25,7 @@ def anderson_moore(problem, G0=None, *, frame: RunFrame | None = None, tol: floa
                               maxiter=maxiter, time_limit=time_limit)
 
 
-def levine_athans(problem, G0=None, *, frame: RunFrame | None = None, tol: float = 1e-8,
+def levine_athans(problem, G0=None, *, frame: RunFrame | None = None, tol: float = 1e-7,
                   maxiter: int = 2000, time_limit: float | None = None) -> SOFResult:
     """Levine-Athans fixed point ``G <- Quu^{-1}(B'P + Qxu')SC'(CSC')^{-1}``, no safeguard.
 

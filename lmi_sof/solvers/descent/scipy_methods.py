@@ -114,14 +114,14 @@ def bfgs(problem, G0=None, *, frame: RunFrame | None = None, tol: float = 1e-7,
 
     Unstable trial points get a large finite cost so scipy's Wolfe search backs
     off; stops on the rule of every descent method (``loop.stationarity <= tol``;
-    default 1e-7: its Wolfe search cannot resolve the decrease left at 1e-8).
+    default 1e-7, see ``registry.BASELINE_TOL``).
     ``time_limit`` is used only without a ``frame`` (a direct call).
     """
     return _run_scipy(problem, G0, frame=_frame(problem, G0, frame, "bfgs", time_limit),
                       scipy_method="BFGS", tol=tol, maxiter=maxiter, use_hessian=False)
 
 
-def trust_exact(problem, G0=None, *, frame: RunFrame | None = None, tol: float = 1e-8,
+def trust_exact(problem, G0=None, *, frame: RunFrame | None = None, tol: float = 1e-7,
                 maxiter: int = 500, time_limit: float | None = None) -> SOFResult:
     """scipy ``trust-exact`` (Moré-Sorensen trust region) with our exact Hessian."""
     return _run_scipy(problem, G0, frame=_frame(problem, G0, frame, "trust-exact", time_limit),
