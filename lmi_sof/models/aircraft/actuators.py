@@ -1,9 +1,9 @@
-"""Control-surface actuators (seed eq. 2.4).
+"""Control-surface actuators (eq. 2.4 of the thesis).
 
 ``delta = w0^2 / (s^2 + 2 xi w0 s + w0^2) delta_c + M_delta / K_delta``: a second-order servo
 (f0 = 10 Hz, xi = 0.99) drives the surface through the actuator (hinge) stiffness
 ``K_delta = 4e6 N m/rad``; with the surface rotary inertia chosen so the hinge mode sits at
-30 Hz, as the seed states, the surface rotation is a generalized coordinate of its own and the
+30 Hz, as the thesis states, the surface rotation is a generalized coordinate of its own and the
 aerodynamic hinge moment deflects it (the ``M_delta / K_delta`` term).
 """
 
@@ -23,11 +23,11 @@ class Actuator:
     Parameters
     ----------
     f0_hz, zeta : float
-        Servo natural frequency and damping (seed: 10 Hz, 0.99).
+        Servo natural frequency and damping (thesis: 10 Hz, 0.99).
     k_hinge : float
-        Actuation stiffness K_delta (N m / rad; seed: 4e6).
+        Actuation stiffness K_delta (N m / rad; thesis: 4e6).
     f_hinge_hz : float
-        Natural frequency of the surface on its hinge stiffness (seed: "about 30 Hz").
+        Natural frequency of the surface on its hinge stiffness (thesis: "about 30 Hz").
     zeta_hinge : float
         Damping of the hinge mode (assumption).
     """

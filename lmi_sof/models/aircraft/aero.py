@@ -1,4 +1,4 @@
-"""Doublet-lattice aerodynamics through panelaero (seed §2.2), with the symmetry fix.
+"""Doublet-lattice aerodynamics through panelaero (thesis §2.2), with the symmetry fix.
 
 ``panelaero.DLM.calc_Qjjs(..., xz_symmetry=True)`` gives wrong unsteady (k > 0) results (the
 mirrored half is built right-to-left with flipped normals, which the DLM kernel does not
@@ -174,7 +174,8 @@ class RigidDerivatives:
 
     ``CL_alpha`` and ``Cm_alpha`` are the half-model force and moment over ``q S_ref`` and
     ``q S_ref c_ref`` with ``S_ref`` the *full* wing area, which is the normalisation that
-    reproduces seed Table 2.4 (CL_alpha 3.559 at M 0.71); the full-aircraft value is twice that.
+    reproduces the thesis' Table 2.4 (CL_alpha 3.559 at M 0.71); the full-aircraft value is
+    twice that.
     """
 
     mach: float

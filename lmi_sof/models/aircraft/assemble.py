@@ -1,4 +1,4 @@
-"""Aeroservoelastic state space (seed eq. 2.24 in Roger / minimum-state / quasi-steady form).
+"""Aeroservoelastic state space (the thesis' eq. 2.24, Roger / minimum-state / quasi-steady).
 
 Equations of motion in the generalized coordinates ``h = [heave, pitch, elastic..., aileron,
 elevator]``:
@@ -78,7 +78,7 @@ class AeroelasticSystem:
 
 def mode_acceleration_rows(struct: GeneralizedStructure, r: int) -> tuple[np.ndarray,
                                                                          np.ndarray]:
-    """Rows of the mode-acceleration recovery of load ``r`` (0: WRBM, 1: WRTM), seed §2.7.
+    """Rows of the mode-acceleration recovery of load ``r`` (0: WRBM, 1: WRTM), thesis §2.7.
 
     The elastic deflection is the static (inertia-relieved) response to the applied aerodynamic
     load minus the dynamic correction of the retained elastic modes,

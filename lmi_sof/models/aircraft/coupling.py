@@ -24,7 +24,7 @@ __all__ = ["GustZones", "point_rows", "panel_shapes", "GAFSet", "project_gafs",
 
 @dataclass(frozen=True)
 class GustZones:
-    """Gust split by receiving surface (seed §2.2.2 / notes §1.5), each with its own reference.
+    """Gust split by receiving surface (thesis §2.2.2), each with its own reference.
 
     ``x0`` is the gust reference (wing-root leading edge): the gust front is there at t = 0.
     Zone ``z`` is referenced to ``x_ref[z]``, i.e. it is delayed by ``(x_ref[z] - x0) / V``.
@@ -123,7 +123,8 @@ class GAFSet:
     Qhh : (nM, nk, nh, nh)
     Qhg : (nM, nk, nh, nz) gust per receiving zone, each referenced to its own x_ref
     QLh, QLg : (nM, nk, nL, nh), (nM, nk, nL, nz) aerodynamic parts of the load rows
-    load_names : names of the load rows (WRBM, WRTM, lift, pitching moment about the cg)
+    load_names : names of the load rows (WRBM, WRTM, lift, pitching moment about the cg,
+        outboard shear force at the root station)
     """
 
     mach: np.ndarray
@@ -134,7 +135,7 @@ class GAFSet:
     QLg: np.ndarray
     b_ref: float
     zones: GustZones
-    load_names: tuple[str, ...] = ("WRBM", "WRTM", "LIFT", "MCG")
+    load_names: tuple[str, ...] = ("WRBM", "WRTM", "LIFT", "MCG", "WRSF")
 
     def at_mach(self, mach: float) -> int:
         """Index of ``mach`` in the computed set.
@@ -150,19 +151,25 @@ class GAFSet:
         if abs(self.mach[i] - mach) > 1e-6:
             raise MachOutOfRangeError(
                 f"Mach {mach} is not in the computed set {list(np.round(self.mach, 3))}; "
-                "rebuild the DLM data with python -m lmi_sof.models.aircraft.build_data")
+                "rebuild the DLM data with python -m comparisons.models.build_aircraft_data")
         return i
 
 
 def load_rows(mesh: PanelMesh, beam: BeamModel, layout: Layout = GRA) -> np.ndarray:
-    """Lever-arm rows turning panel normal forces into WRBM, WRTM, lift and M_cg."""
+    """Lever-arm rows turning panel normal forces into WRBM, WRTM, lift, M_cg and WRSF.
+
+    WRBM and WRTM are the moments of the wing panels outboard of the root station
+    ``layout.y_root_station`` about the x axis through that station and about the y axis
+    through the elastic axis there (``layout.wing.x_ea``); WRSF is their vertical shear, so
+    the torsion about an axis ``dx`` further aft is ``WRTM + dx * WRSF``.
+    """
     g = mesh.grid
     x, y = g["offset_l"][:, 0], g["offset_l"][:, 1]
     yr = layout.y_root_station
     xc = float(layout.wing.x_ea(yr))
     out = (mesh.surface == "wing") & (y > yr)
     return np.vstack([np.where(out, y - yr, 0.0), np.where(out, -(x - xc), 0.0),
-                      np.ones(mesh.n), -(x - beam.x_cg)])
+                      np.ones(mesh.n), -(x - beam.x_cg), np.where(out, 1.0, 0.0)])
 
 
 def project_gafs(Qsym: np.ndarray, k: np.ndarray, b_ref: float, mesh: PanelMesh,
@@ -208,6 +215,7 @@ class StructuralOutputs:
     inertial : (2, nm) WRBM/WRTM of the outboard inertia forces per unit modal acceleration
         (enters as ``-inertial @ eta_ddot``)
     mode_displacement : (2, nm) WRBM/WRTM by the mode-displacement method (per unit eta)
+    inertial_shear : (1, nm) outboard vertical inertia force per unit modal acceleration
     """
 
     sensor_names: tuple[str, ...]
@@ -215,6 +223,7 @@ class StructuralOutputs:
     pitch: np.ndarray
     inertial: np.ndarray
     mode_displacement: np.ndarray
+    inertial_shear: np.ndarray | None = None
 
 
 def sensor_points(beam: BeamModel, layout: Layout = GRA) -> dict[str, tuple[str, np.ndarray]]:
@@ -244,7 +253,9 @@ def structural_outputs(beam: BeamModel, modal: ModalModel,
     i_cut = min(ids, key=lambda i: beam.nodes[i, 1])
     c = beam.nodes[i_cut]
     S = np.zeros((2, beam.n_full))
+    Sf = np.zeros((1, beam.n_full))
     for i in ids:
+        Sf[0, 6 * i + 2] = 1.0
         r = beam.nodes[i] - c
         # Mx = ry Fz - rz Fy + Mx ; My = rz Fx - rx Fz + My
         S[0, 6 * i + 2] += r[1]
@@ -261,4 +272,4 @@ def structural_outputs(beam: BeamModel, modal: ModalModel,
     Kcut[np.ix_(e["dofs"][6:], e["dofs"])] = Ke[6:]
     md = S @ Kcut @ phi
     return StructuralOutputs(sensor_names=tuple(sp), acc=acc, pitch=pitch, inertial=inertial,
-                             mode_displacement=md)
+                             mode_displacement=md, inertial_shear=Sf @ beam.M_full @ phi)

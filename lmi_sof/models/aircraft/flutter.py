@@ -1,9 +1,12 @@
-"""Flutter: p-k on the exact interpolated GAFs and the state-space eigenvalues (seed §2.5).
+"""Flutter: p-k on the exact interpolated GAFs and the state-space eigenvalues.
+
+Follows section 2.5 of the thesis the package reproduces (flutter of the symmetric model at
+M 0.71, rho 0.53 kg/m^3, speed varied at fixed Mach and density).
 
 The p-k iteration (Hassig) solves, for each structural root and each speed,
 ``[p^2 M + p (C - q (b/V) Im Q(k)/k) + (K - q Re Q(k))] h = 0`` with ``k = Im(p) b / V`` updated
 until it is consistent. The Mach number is held fixed (non-matched, constant density), as in
-the seed's Figs. 2.7–2.8 (M 0.71, rho 0.53 kg/m^3).
+the thesis' flutter diagrams (M 0.71, rho 0.53 kg/m^3).
 
 Root tracking. Each branch is followed by continuation in speed from a low start speed
 (``v_start``, default 5 m/s, where the roots are still at the in-vacuo values) using the full
@@ -26,7 +29,7 @@ from .response import GafInterpolant
 from .rfa import RationalFit
 
 __all__ = ["FlutterResult", "pk_flutter", "flutter_crossings", "pk_matched_roots",
-           "state_space_roots", "state_space_flutter_speed"]
+           "state_space_roots", "state_space_flutter_speed", "closed_loop_matrix"]
 
 
 @dataclass
@@ -47,7 +50,11 @@ class FlutterResult:
     names: list
 
     def flutter_speed(self) -> float:
-        """Lowest speed where a root's damping crosses zero (inf if none in the range)."""
+        """Lowest speed where a root is unstable: the first speed if a root already is there,
+        else the lowest zero-damping crossing (inf if none in the range)."""
+        first = self.damping[0]
+        if np.any(np.isfinite(first) & (first < 0)):
+            return float(self.velocity[0])
         v = flutter_crossings(self.velocity, self.damping)
         return min(v) if v else float("inf")
 
@@ -195,25 +202,57 @@ def pk_matched_roots(struct: GeneralizedStructure, *, k: np.ndarray, Qhh: np.nda
     return out[np.argsort(out.imag)]
 
 
-def state_space_roots(struct: GeneralizedStructure, fit_h: RationalFit,
-                      fit_g: list[RationalFit], *, velocity: float, rho: float,
-                      b_ref: float) -> np.ndarray:
-    """Eigenvalues (rad/s) of the homogeneous RFA state space at ``velocity`` (fixed Mach)."""
+def closed_loop_matrix(struct: GeneralizedStructure, fit_h: RationalFit,
+                       fit_g: list[RationalFit], *, velocity: float, rho: float, b_ref: float,
+                       G: np.ndarray | None = None,
+                       measurements: tuple[str, ...] | None = None) -> np.ndarray:
+    """State matrix of the RFA state space at ``velocity`` (fixed Mach and density).
+
+    With a gain ``G`` the loop is closed through the servos, ``u = -G y`` on the outputs
+    ``measurements`` (accelerations, pitch rate; they have no control feedthrough, the servos
+    make them strictly proper), so the eigenvalues are those of ``A - B_u G C_y``.
+    """
     s = assemble(struct, fit_h, fit_g, velocity=velocity, q_dyn=0.5 * rho * velocity ** 2,
                  b_ref=b_ref)
-    return np.linalg.eigvals(s.A)
+    if G is None:
+        return s.A
+    if measurements is None:
+        raise ValueError("closing the loop needs the measurement names the gain acts on")
+    yi = [s.output_names.index(n) for n in measurements]
+    G = np.asarray(G, float)
+    if G.shape != (s.Bu.shape[1], len(yi)):
+        from lmi_sof.errors import ShapeError
+
+        raise ShapeError("G", (s.Bu.shape[1], len(yi)), G.shape,
+                         "u = -G y on " + ", ".join(measurements))
+    return s.A - s.Bu @ G @ s.C[yi]
+
+
+def state_space_roots(struct: GeneralizedStructure, fit_h: RationalFit,
+                      fit_g: list[RationalFit], *, velocity: float, rho: float,
+                      b_ref: float, G: np.ndarray | None = None,
+                      measurements: tuple[str, ...] | None = None) -> np.ndarray:
+    """Eigenvalues (rad/s) of the RFA state space at ``velocity`` (fixed Mach), open loop or
+    closed by ``u = -G y`` (see :func:`closed_loop_matrix`)."""
+    return np.linalg.eigvals(closed_loop_matrix(struct, fit_h, fit_g, velocity=velocity,
+                                                rho=rho, b_ref=b_ref, G=G,
+                                                measurements=measurements))
 
 
 def state_space_flutter_speed(struct: GeneralizedStructure, fit_h: RationalFit,
                               fit_g: list[RationalFit], *, rho: float, b_ref: float,
-                              v_grid: np.ndarray, tol: float = 0.05
+                              v_grid: np.ndarray, tol: float = 0.05,
+                              G: np.ndarray | None = None,
+                              measurements: tuple[str, ...] | None = None
                               ) -> tuple[float, float]:
     """First speed on ``v_grid`` (refined by bisection) where the RFA state space goes unstable.
 
-    Returns ``(V_f, f_Hz)`` of the unstable root, ``(inf, nan)`` if it is stable on the grid.
+    ``G``/``measurements`` close the loop (:func:`closed_loop_matrix`). Returns
+    ``(V_f, f_Hz)`` of the unstable root, ``(inf, nan)`` if it is stable on the grid.
     """
     def worst(v):
-        ev = state_space_roots(struct, fit_h, fit_g, velocity=v, rho=rho, b_ref=b_ref)
+        ev = state_space_roots(struct, fit_h, fit_g, velocity=v, rho=rho, b_ref=b_ref, G=G,
+                               measurements=measurements)
         return ev[int(np.argmax(ev.real))]
 
     v_grid = np.asarray(v_grid, float)

@@ -1,6 +1,6 @@
-"""Planform and layout of the GRA-like regional transport (seed Table 2.1 plus stated assumptions).
+"""Planform and layout of the GRA-like regional transport (the thesis' Table 2.1 + assumptions).
 
-Only the numbers of seed Table 2.1 are published (spans and chords). Everything else here —
+Only the numbers of the thesis' Table 2.1 are published (spans and chords). Everything else —
 positions, sweeps, elastic-axis location, control-surface extents — is an assumption for a
 regional turboprop of this size, chosen once and documented; the rest of the package reads it
 from :data:`GRA`.
@@ -87,7 +87,7 @@ class Layout:
 
     @property
     def b_ref(self) -> float:
-        """Reference semichord for the reduced frequency k = omega b / V (seed eq. 2.3)."""
+        """Reference semichord for the reduced frequency k = omega b / V (eq. 2.3 of the thesis)."""
         return 0.5 * self.c_ref
 
 

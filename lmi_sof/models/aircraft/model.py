@@ -28,7 +28,7 @@ from .rfa import (
 __all__ = ["AircraftModel", "aircraft", "load_data", "SPEED_OF_SOUND"]
 
 DATA_FILE = Path(__file__).with_name("data") / "gra_dlm.npz"
-#: Speed of sound at the seed's flight point: M 0.71 and V = sqrt(2 q / rho) = 219.9 m/s.
+#: Speed of sound at the thesis' flight point: M 0.71 and V = sqrt(2 q / rho) = 219.9 m/s.
 SPEED_OF_SOUND = 309.7
 MEASUREMENTS = ("az_wing_tip", "az_mid_wing", "az_nose", "az_cg", "az_tail", "pitch_rate")
 PERFORMANCE = ("WRBM", "WRTM", "az_cg", "delta_aileron", "delta_elevator",
@@ -56,7 +56,8 @@ def load_data(path: str | None = None) -> ShippedData:
     """
     p = Path(path) if path else DATA_FILE
     if not p.exists():
-        raise MissingDataError(f"{p} not found; run python -m lmi_sof.models.aircraft.build_data")
+        raise MissingDataError(f"{p} not found; run python -m "
+                               "comparisons.models.build_aircraft_data")
     with np.load(p, allow_pickle=False) as z:
         raw = {key: z[key] for key in z.files}
     zones = GustZones(names=tuple(str(s) for s in raw["zone_names"]),
@@ -155,7 +156,7 @@ class AircraftModel:
                       t_end: float | None = None, G: np.ndarray | None = None, *,
                       dt: float = 0.002, system: AeroelasticSystem | None = None
                       ) -> pd.DataFrame:
-        """Response to a 1-cos gust (seed eq. 2.37) of length ``gust_length`` (m).
+        """Response to a 1-cos gust (eq. 2.37 of the thesis) of length ``gust_length`` (m).
 
         Parameters
         ----------
@@ -176,7 +177,7 @@ class AircraftModel:
         -------
         DataFrame with ``t``, ``WRBM``, ``WRTM`` (N m, force summation), the sensors, the
         mode-displacement loads ``WRBM_md``, ``WRTM_md``, the control deflections and the
-        mode-acceleration loads ``WRBM_ma``, ``WRTM_ma`` (seed §2.7; see
+        mode-acceleration loads ``WRBM_ma``, ``WRTM_ma`` (thesis §2.7; see
         :func:`~lmi_sof.models.aircraft.assemble.mode_acceleration_rows`).
 
         Raises
@@ -269,7 +270,7 @@ class AircraftModel:
     def gust_response_frequency_domain(self, gust_length: float, amplitude: float = 1.0,
                                        t_end: float | None = None, *, dt: float = 0.002,
                                        t_pad: float = 30.0) -> pd.DataFrame:
-        """Open-loop 1-cos response with the exact (interpolated) GAFs, by FFT (seed §2.7.3).
+        """Open-loop 1-cos response with the exact (interpolated) GAFs, by FFT (thesis §2.7.3).
 
         Columns as :meth:`gust_response` for the loads (``WRBM``/``WRTM`` force summation,
         ``_md`` mode displacement, ``_ma`` mode acceleration) and the sensors.
@@ -388,7 +389,7 @@ def _check_load_weights(weights: dict, names) -> None:
 
 
 def _fits(gafs: GAFSet, im: int, keep: np.ndarray, *, aero: str, n_lags: int,
-          gust_poly: int, k_qs: float) -> dict:
+          gust_poly: int, k_qs: float, gust_fit: str = "delayed") -> dict:
     k = gafs.k
     nh = len(keep)
     Qh = np.concatenate([gafs.Qhh[im][:, keep][:, :, keep], gafs.QLh[im][:, :, keep]], axis=1)
@@ -406,7 +407,7 @@ def _fits(gafs: GAFSet, im: int, keep: np.ndarray, *, aero: str, n_lags: int,
         # (w, w') only: the von Kármán filter gives w' but not w''
         fg = [fit_quasi_steady(Qg[:, :, z:z + 1], k, k_max=k_qs, n_poly=2)
               for z in range(Qg.shape[2])]
-    elif gust_poly == 1:
+    elif gust_poly == 1 and gust_fit == "delayed":
         # the whole gust column (all receiving panels, gust reference x0) as one rational term
         # per gust input, each with its exact zone delay: the HT forces have an undelayed part
         # (wing circulation) and a delayed one (HT gust, wing wake) that no single-zone fit has
@@ -426,7 +427,7 @@ def aircraft(mach: float = 0.71, q: float = 1.282e4, *, aero: str = "roger",
              n_modes: int | None = None, structural_damping: float = 0.015,
              turbulence_sigma: float = 1.0, pade_order: int = 4, gust_poly: int = 1,
              k_qs: float = 0.6, speed_of_sound: float = SPEED_OF_SOUND,
-             data_file: str | None = None) -> AircraftModel:
+             data_file: str | None = None, gust_fit: str = "delayed") -> AircraftModel:
     """Build the GRA-like aeroservoelastic model at Mach ``mach`` and dynamic pressure ``q``.
 
     Parameters
@@ -452,9 +453,15 @@ def aircraft(mach: float = 0.71, q: float = 1.282e4, *, aero: str = "roger",
     k_qs : float
         Highest reduced frequency fitted by the quasi-steady approximation.
     speed_of_sound : float
-        Used for V = M a (default: the seed's flight point, 309.7 m/s).
+        Used for V = M a (default: the thesis' flight point, 309.7 m/s).
     data_file : str, optional
         Alternative npz.
+    gust_fit : {"delayed", "zone"}
+        Rational fit of the gust forces (Roger form, ``gust_poly = 1``): ``"delayed"`` fits
+        the whole gust column as one term per gust input with its exact zone delay
+        (:func:`~lmi_sof.models.aircraft.rfa.fit_delayed_roger`; sensors within a few per
+        cent of the exact GAFs); ``"zone"`` fits each receiving surface's forces on its own
+        reference (the HT forces to ~30 % only).
 
     Returns
     -------
@@ -479,7 +486,10 @@ def aircraft(mach: float = 0.71, q: float = 1.282e4, *, aero: str = "roger",
     acts = (Actuator(), Actuator())
     st, keep = generalized_structure(data, n_modes=n_modes, zeta=structural_damping,
                                      actuators=acts)
-    fits = _fits(gafs, im, keep, aero=aero, n_lags=n_lags, gust_poly=gust_poly, k_qs=k_qs)
+    if gust_fit not in ("delayed", "zone"):
+        raise GustParameterError(f"gust_fit must be 'delayed' or 'zone', got {gust_fit!r}")
+    fits = _fits(gafs, im, keep, aero=aero, n_lags=n_lags, gust_poly=gust_poly, k_qs=k_qs,
+                 gust_fit=gust_fit)
     sys_ = assemble(st, fits["h"], fits["g"], velocity=V, q_dyn=q, b_ref=gafs.b_ref,
                     zone_names=gafs.zones.names)
     delays = (np.array(gafs.zones.x_ref) - gafs.zones.x0) / V

@@ -1,7 +1,7 @@
-"""Gust responses: state-space time simulation and the frequency-domain reference (seed §2.7.3).
+"""Gust responses: state-space time simulation and the frequency-domain reference (thesis §2.7.3).
 
 The reference uses the *exact* generalized aerodynamic forces, cubic-spline interpolated in the
-reduced frequency (seed §2.5.1), with the per-zone gust delays applied as exact phase factors;
+reduced frequency (thesis §2.5.1), with the per-zone gust delays applied as exact phase factors;
 the 1-cos gust is transformed by FFT and the response transformed back.
 """
 

@@ -1,12 +1,12 @@
-"""Rational function approximations of the generalized aerodynamic forces (seed §2.6).
+"""Rational function approximations of the generalized aerodynamic forces (thesis §2.6).
 
 All fits are in the Laplace variable ``p = s b / V`` sampled at ``p = i k``:
 
 * :func:`fit_roger` — Roger, ``Q(p) = A0 + A1 p + A2 p^2 + sum_l D_l p / (p + beta_l)``;
 * :func:`fit_minimum_state` — Karpel minimum state, ``... + D (pI - R)^-1 E p``;
-* :func:`fit_quasi_steady` — the quasi-steady polynomial ``A0 + A1 p + A2 p^2`` (seed §2.6.1).
+* :func:`fit_quasi_steady` — the quasi-steady polynomial ``A0 + A1 p + A2 p^2`` (thesis §2.6.1).
 
-Low-frequency constraints (seed/notes §1.6): ``Q(0) = A0`` exactly and the slope ``dQ/dp(0)``
+Low-frequency constraints: ``Q(0) = A0`` exactly and the slope ``dQ/dp(0)``
 (from the DLM run at k = 0.001) exactly, enforced by elimination of ``A1``. Without the slope
 constraint a plain least-squares Roger fit can put a spurious unstable real root into the
 aeroelastic state matrix.
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["RationalFit", "fit_roger", "fit_minimum_state", "fit_quasi_steady",
-           "default_lags"]
+           "fit_delayed_roger", "default_lags"]
 
 
 @dataclass(frozen=True)
@@ -146,22 +146,50 @@ def fit_roger(Q: np.ndarray, k: np.ndarray, betas: np.ndarray, *, n_poly: int = 
     return RationalFit("roger", fit.poly, betas, D, None, k, _errors(fit(p), Q))
 
 
-def fit_quasi_steady(Q: np.ndarray, k: np.ndarray, *, k_max: float = 0.5,
-                     n_poly: int = 3) -> RationalFit:
-    """Quasi-steady polynomial ``A0 + A1 p + A2 p^2`` fitted for ``k <= k_max`` (A0 exact)."""
-    k = np.asarray(k, float)
-    Q = np.asarray(Q, complex)
-    i0 = int(np.argmin(np.abs(k)))
-    A0 = Q[i0].real
-    sel = k <= k_max
-    p = 1j * k[sel]
-    B = np.stack([p ** i for i in range(1, n_poly)], axis=1)
-    Ab = np.vstack([B.real, B.imag])
+def fit_quasi_steady(Q: np.ndarray, k: np.ndarray, *, k_max: float | np.ndarray = 0.5,
+                     n_poly: int = 3, match_slope: bool = True) -> RationalFit:
+    """Quasi-steady polynomial ``A0 + A1 p + A2 p^2`` (the thesis' second-order approximation).
+
+    ``A0 = Q(0)`` exactly. With ``match_slope`` the damping term is the exact low-frequency
+    slope ``A1 = dQ/dp(0)`` (from the smallest positive k) and only ``A2`` is fitted (to the
+    real part, the apparent mass); without it ``A1, A2`` are least squares over
+    ``k <= k_max``. A least-squares ``A1`` misplaces the pitch damping of the rigid aircraft
+    (the short-period pair splits into two real roots, one unstable at +0.5 1/s): the exact
+    slope keeps the flight-mechanics roots right.
+
+    Parameters
+    ----------
+    Q : (nk, rows, cols) complex
+    k : (nk,) array (must include 0)
+    k_max : float or (cols,) array
+        Highest reduced frequency fitted, one value or one per column (the thesis fits each
+        column up to the reduced frequency of its own mode).
+    n_poly : {2, 3}
+        Terms kept (2: no apparent-mass term).
+    match_slope : bool
+        Impose ``A1 = dQ/dp(0)`` exactly.
+    """
+    k, Q, A0, S = _prepare(Q, k, None)
     rows, cols = Q.shape[1:]
+    kmax = np.broadcast_to(np.asarray(k_max, float), (cols,))
     X = np.zeros((n_poly - 1, rows, cols))
-    Y = Q[sel] - A0[None]
-    for r in range(rows):
-        X[:, r] = np.linalg.lstsq(Ab, np.vstack([Y[:, r].real, Y[:, r].imag]), rcond=None)[0]
+    Y = Q - A0[None]
+    for c in range(cols):
+        sel = (k > 0) & (k <= kmax[c])
+        if not np.any(sel):
+            sel = k == k[k > 0].min()
+        p = 1j * k[sel]
+        if match_slope:
+            X[0, :, c] = S[:, c]
+            if n_poly >= 3:
+                # Re Q - A0 = -A2 k^2 (the slope term is imaginary on the axis)
+                k2 = k[sel] ** 2
+                X[1, :, c] = -(Y[sel, :, c].real * k2[:, None]).sum(axis=0) / (k2 @ k2)
+        else:
+            B = np.stack([p ** i for i in range(1, n_poly)], axis=1)
+            Ab = np.vstack([B.real, B.imag])
+            Yc = Y[sel, :, c]
+            X[:, :, c] = np.linalg.lstsq(Ab, np.vstack([Yc.real, Yc.imag]), rcond=None)[0]
     poly = np.concatenate([A0[None], X])
     fit = RationalFit("quasi_steady", poly, np.zeros(0), np.zeros((0, rows, cols)), None, k,
                       np.zeros(len(k)))
@@ -218,3 +246,80 @@ def fit_minimum_state(Q: np.ndarray, k: np.ndarray, betas: np.ndarray, *, n_iter
     poly = np.array([A0, A1, A2])
     fit = RationalFit("minimum_state", poly, betas, D, E, k, np.zeros(nk))
     return RationalFit("minimum_state", poly, betas, D, E, k, _errors(fit(p), Q))
+
+
+def fit_delayed_roger(Q: np.ndarray, k: np.ndarray, betas: np.ndarray, delays: np.ndarray, *,
+                      regularisation: float = 1e-6, match_slope: bool = True
+                      ) -> list[RationalFit]:
+    """Joint Roger fit of a gust column as a sum of delayed rational terms.
+
+    ``Q(ik) ~ sum_z exp(-i k d_z) [G0_z + sum_l E_zl p / (p + beta_l)]``, ``p = i k``: one
+    rational term per gust input ``z`` (the gust seen at reference ``z``, i.e. delayed by
+    ``d_z`` reduced lengths). A force on the HT has an undelayed part (the wing's bound
+    circulation reacts as soon as the gust reaches the wing) and a part delayed by the
+    wing-to-tail transport (the gust on the HT itself and the wing wake), which no single
+    reference fits; with the delays as exact input delays both parts are rational.
+    ``sum_z G0_z = Q(0)`` exactly (elimination) and, with ``match_slope``, the slope
+    ``dQ/dp(0) = sum_z (-d_z G0_z + sum_l E_zl / beta_l)`` (from the smallest positive k) by a
+    heavily weighted row -- it sets the long-gust response; a small Tikhonov term
+    (``regularisation``, relative to each row's largest value) splits the nearly collinear
+    low-k basis.
+
+    Parameters
+    ----------
+    Q : (nk, rows, 1) complex, referenced to the gust reference (delay 0)
+    k : (nk,) reduced frequencies (must include 0)
+    betas : (n_lag,) lag roots, shared by all inputs
+    delays : (nz,) reduced delays ``d_z = (x_z - x_0) / b`` (``d_0`` usually 0)
+
+    Returns
+    -------
+    list of nz RationalFit (kind "roger", one column each; ``rel_error`` is the error of the
+    sum, the same for all)
+    """
+    k = np.asarray(k, float)
+    Q = np.asarray(Q, complex)
+    if Q.ndim != 3 or Q.shape[2] != 1:
+        raise ValueError(f"Q must be (nk, rows, 1), got {Q.shape}")
+    i0 = int(np.argmin(np.abs(k)))
+    if abs(k[i0]) > 1e-12:
+        raise ValueError("the data must contain k = 0 (sum of G0 = Q(0) is imposed exactly)")
+    betas = np.asarray(betas, float)
+    d = np.asarray(delays, float)
+    p = 1j * k
+    nz, nl = len(d), len(betas)
+    Y = Q[:, :, 0]
+    rows = Y.shape[1]
+    A0 = Y[i0].real
+    e = np.exp(-1j * k[:, None] * d[None])                     # (nk, nz)
+    lag = p[:, None] / (p[:, None] + betas[None])              # (nk, nl)
+    # unknowns: G0_z for z < nz-1 (G0_last eliminated), then E_zl for all z, l
+    cols = [e[:, z] - e[:, -1] for z in range(nz - 1)]
+    cols += [e[:, z] * lag[:, l_] for z in range(nz) for l_ in range(nl)]
+    B = np.stack(cols, axis=1)
+    nb = B.shape[1]
+    Yr = Y - e[:, -1:] * A0[None]
+    scale = np.maximum(np.abs(Y).max(axis=0), 1e-300)
+    Ab = np.vstack([B.real, B.imag, np.sqrt(regularisation) * np.eye(nb)])
+    Yb = np.vstack([(Yr / scale).real, (Yr / scale).imag, np.zeros((nb, rows))])
+    if match_slope:
+        pos = np.flatnonzero(k > 0)
+        i1 = int(pos[np.argmin(k[pos])])
+        S = (Y[i1] - A0).imag / k[i1]
+        # slope of the eliminated form: -d_z G0_z + d_last G0_z (z < last), E_zl / beta_l;
+        # the constant part -d_last A0 goes to the right-hand side
+        der = np.r_[[-d[z] + d[-1] for z in range(nz - 1)],
+                    [1.0 / betas[l_] for _ in range(nz) for l_ in range(nl)]]
+        w = 1e3
+        Ab = np.vstack([Ab, w * der[None]])
+        Yb = np.vstack([Yb, w * ((S + d[-1] * A0) / scale)[None]])
+    X = np.linalg.lstsq(Ab, Yb, rcond=None)[0] * scale[None]
+    G0 = np.zeros((nz, rows))
+    G0[:nz - 1] = X[:nz - 1]
+    G0[-1] = A0 - G0[:nz - 1].sum(axis=0)
+    E = X[nz - 1:].reshape(nz, nl, rows)
+    fits = [RationalFit("roger", G0[z][None, :, None], betas, E[z][:, :, None], None, k,
+                        np.zeros(len(k))) for z in range(nz)]
+    total = sum(f(p)[:, :, 0] * e[:, z:z + 1] for z, f in enumerate(fits))
+    err = _errors(total[:, :, None], Q)
+    return [RationalFit("roger", f.poly, betas, f.D, None, k, err) for f in fits]

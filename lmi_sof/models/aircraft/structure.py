@@ -1,4 +1,7 @@
-"""Beam-stick finite-element half model of the GRA-like aircraft (seed §2.1).
+"""Beam-stick finite-element half model of the GRA-like aircraft.
+
+Source: chapter 2 of the thesis the package follows (a GRA regional aircraft, beam-stick FE and
+DLM aeroservoelastic model), Table 2.2 for the symmetric modes.
 
 Symmetric half model: fuselage, right wing and right horizontal tail as 3-D Euler–Bernoulli
 beams (6 DOF per node) with lumped masses and chordwise cg offsets. Nodes on the plane of
@@ -7,7 +10,11 @@ motions (surge, heave, pitch); surge is dropped, heave and pitch about the cg ar
 
 The mass budget and the stiffness laws are *assumptions* for a regional turboprop of this size
 (the original NeoCASS data is not public); the stiffness parameters are tuned by least squares
-so the symmetric elastic modes match seed Table 2.2 by mode type (:func:`tune_stiffness`).
+so the symmetric elastic modes match Table 2.2. Modes are paired with the table by *shape*
+(:func:`assign_targets`): each mode's strain energy is split by component and deformation type
+(:data:`ENERGY_CLASSES`) and compared with the shape Table 2.2 describes for each target. The
+HT torsion stiffness is not tuned (no target describes an HT torsion mode): it is tied to the
+HT bending stiffness by the wing's own GJ/EI ratio (:func:`tie_ht_torsion`).
 """
 
 from __future__ import annotations
@@ -21,21 +28,60 @@ from scipy.optimize import least_squares
 from .geometry import GRA, Layout
 
 __all__ = [
-    "TARGETS_HZ", "MassBudget", "Stiffness", "BeamModel", "ModalModel", "build_beam_model",
-    "modal_analysis", "tune_stiffness", "classify_modes", "TunedStructure", "assign_targets",
+    "TARGETS", "TARGETS_HZ", "TargetMode", "ENERGY_CLASSES", "MassBudget", "Stiffness",
+    "BeamModel", "ModalModel", "build_beam_model", "modal_analysis", "tune_stiffness",
+    "classify_modes", "TunedStructure", "assign_targets", "shape_overlap", "tie_ht_torsion",
+    "kinetic_energy_shares", "TUNED_STIFFNESS", "TUNED_MASSES",
 ]
 
-#: Seed Table 2.2 (symmetric model) plus the wing torsion quoted in the text (31.74 Hz).
-TARGETS_HZ = {
-    "wing 1st bending": 3.763,
-    "wing + fuselage bending": 4.784,
-    "HT + fuselage bending": 9.339,
-    "wing 1st in-plane": 9.662,
-    "wing 2nd bending": 12.205,
-    "wing + HT + fuselage (1)": 14.671,
-    "wing + HT + fuselage (2)": 17.962,
-    "wing 1st torsion": 31.74,
-}
+#: Strain-energy classes of :func:`strain_energy_shares` (component, deformation type). Axial
+#: strain energy (negligible in these modes) is counted with in-plane bending (wing, HT) and
+#: with bending (fuselage, whose lateral bending and torsion the symmetry plane suppresses).
+ENERGY_CLASSES = ("wing bending", "wing torsion", "wing in-plane", "fuselage bending",
+                  "HT bending", "HT torsion", "HT in-plane")
+
+
+@dataclass(frozen=True)
+class TargetMode:
+    """One symmetric mode of Table 2.2 and the shape its description implies.
+
+    ``shape`` gives the strain-energy share the description implies per
+    :data:`ENERGY_CLASSES` entry (equal shares for a mixed description such as "wing, HT and
+    fuselage bending"); :func:`shape_overlap` compares it with a computed mode.
+    """
+
+    name: str
+    hz: float
+    description: str
+    shape: dict
+    weight: float = 1.0
+
+
+_THIRD = 1.0 / 3.0
+#: Table 2.2 of the thesis (modes 5-11 of the symmetric model) plus the first wing torsion
+#: quoted in its text (31.74 Hz).
+TARGETS = (
+    TargetMode("wing 1st bending", 3.763, "First wing bending", {"wing bending": 1.0}),
+    TargetMode("wing + fuselage bending", 4.784, "Wing and fuselage bending",
+               {"wing bending": 0.5, "fuselage bending": 0.5}),
+    TargetMode("HT + fuselage bending", 9.339, "Horizontal tail and fuselage bending",
+               {"HT bending": 0.5, "fuselage bending": 0.5}),
+    TargetMode("wing 1st in-plane", 9.662, "First wing in-plane bending", {"wing in-plane": 1.0}),
+    TargetMode("wing 2nd bending", 12.205, "Second wing bending", {"wing bending": 1.0}),
+    TargetMode("wing + HT + fuselage (1)", 14.671, "Wing, horizontal tail and fuselage bending",
+               {"wing bending": _THIRD, "HT bending": _THIRD, "fuselage bending": _THIRD}),
+    # The stick's next wing/fuselage bending mode sits ~25 % above this target whatever the
+    # stiffness laws (it moves with the 2nd wing bending); a full-weight residual would pull
+    # the 1st wing bending 9 % off instead, so this one is fitted with a low weight and left to
+    # the modal update.
+    TargetMode("wing + HT + fuselage (2)", 17.962, "Wing, horizontal tail and fuselage bending",
+               {"wing bending": _THIRD, "HT bending": _THIRD, "fuselage bending": _THIRD},
+               weight=0.2),
+    TargetMode("wing 1st torsion", 31.74, "First wing torsion (text: 31.74 Hz)",
+               {"wing torsion": 1.0}),
+)
+#: Target frequencies by name (Hz).
+TARGETS_HZ = {t.name: t.hz for t in TARGETS}
 
 _WING_Y = np.array([0.0, 1.5, 2.5, 3.5, 4.35, 5.2, 6.2, 7.3, 8.74, 9.9, 11.1, 12.236, 13.3,
                     14.4, 15.5, 16.606, 17.48])
@@ -342,8 +388,8 @@ class ModalModel:
     freqs_hz : (ne,) elastic natural frequencies
     phi : (nf, 2 + ne) mode shapes on the free DOFs
     labels : list of str, mode type of each elastic mode
-    energy : (ne, 5) strain-energy fractions [wing flap, wing torsion, wing in-plane,
-        fuselage, htail]
+    energy : (ne, 7) strain-energy shares per :data:`ENERGY_CLASSES` entry
+    kinetic : (ne, 3) kinetic-energy shares [wing, fuselage, HT]
     """
 
     beam: BeamModel
@@ -351,33 +397,58 @@ class ModalModel:
     phi: np.ndarray
     labels: list
     energy: np.ndarray
+    kinetic: np.ndarray | None = None
 
 
-_ENERGY_KEYS = ("wing flap", "wing torsion", "wing in-plane", "fuselage", "htail")
+_CLASS_OF = {("wing", "flap"): 0, ("wing", "torsion"): 1, ("wing", "inplane"): 2,
+             ("wing", "axial"): 2, ("fuselage", "flap"): 3, ("fuselage", "inplane"): 3,
+             ("fuselage", "axial"): 3, ("fuselage", "torsion"): 3, ("htail", "flap"): 4,
+             ("htail", "torsion"): 5, ("htail", "inplane"): 6, ("htail", "axial"): 6}
 
 
-def _strain_energy(model: BeamModel, phi_full: np.ndarray) -> np.ndarray:
-    """Strain-energy fractions of each column of ``phi_full`` (6 nn, nm)."""
-    E = np.zeros((phi_full.shape[1], 5))
+def strain_energy_shares(model: BeamModel, phi_full: np.ndarray) -> np.ndarray:
+    """Strain-energy share of each :data:`ENERGY_CLASSES` entry for each column of ``phi_full``.
+
+    Parameters
+    ----------
+    model : BeamModel
+    phi_full : (6 nn, nm) mode shapes on the full DOF vector
+
+    Returns
+    -------
+    (nm, 7) array, rows sum to 1
+    """
+    E = np.zeros((phi_full.shape[1], len(ENERGY_CLASSES)))
     for e in model.elements:
         ul = e["T"] @ phi_full[e["dofs"]]
         for key, Kp in e["parts"].items():
-            en = 0.5 * np.einsum("im,ij,jm->m", ul, Kp, ul)
-            if e["comp"] == "wing":
-                col = {"flap": 0, "torsion": 1, "inplane": 2}.get(key)
-                if col is None:
-                    continue
-            else:
-                col = 3 if e["comp"] == "fuselage" else 4
-            E[:, col] += en
+            E[:, _CLASS_OF[(e["comp"], key)]] += 0.5 * np.einsum("im,ij,jm->m", ul, Kp, ul)
     return E / np.maximum(E.sum(axis=1, keepdims=True), 1e-300)
 
 
+_strain_energy = strain_energy_shares
+
+
+def kinetic_energy_shares(model: BeamModel, phi_full: np.ndarray) -> np.ndarray:
+    """Kinetic-energy share of wing, fuselage (with the fin) and HT for each column.
+
+    Returns
+    -------
+    (nm, 3) array [wing, fuselage, HT], rows sum to 1
+    """
+    M = model.M_full
+    out = np.zeros((phi_full.shape[1], 3))
+    for c, g in enumerate(("wing", "fuselage", "htail")):
+        d = np.concatenate([np.arange(6 * i, 6 * i + 6) for i in np.flatnonzero(model.group == g)])
+        out[:, c] = np.einsum("im,ij,jm->m", phi_full[d], M[np.ix_(d, d)], phi_full[d])
+    return out / np.maximum(out.sum(axis=1, keepdims=True), 1e-300)
+
+
 def classify_modes(energy: np.ndarray) -> list[str]:
-    """A readable label per mode from its strain-energy fractions."""
+    """A readable label per mode from its strain-energy shares (classes above 15 %)."""
     out = []
     for row in energy:
-        parts = [f"{_ENERGY_KEYS[i]} {100 * row[i]:.0f}%" for i in np.argsort(row)[::-1]
+        parts = [f"{ENERGY_CLASSES[i]} {100 * row[i]:.0f}%" for i in np.argsort(row)[::-1]
                  if row[i] > 0.15]
         out.append(", ".join(parts))
     return out
@@ -392,32 +463,70 @@ def modal_analysis(model: BeamModel, *, f_max: float = 40.0) -> ModalModel:
     el = (f > 0.5) & (f <= f_max)
     R = rigid_modes(model)
     phi = np.column_stack([R, V[:, el]])
-    energy = _strain_energy(model, model.expand(V[:, el]))
+    full = model.expand(V[:, el])
+    energy = strain_energy_shares(model, full)
     return ModalModel(beam=model, freqs_hz=f[el], phi=phi, labels=classify_modes(energy),
-                      energy=energy)
+                      energy=energy, kinetic=kinetic_energy_shares(model, full))
 
 
-def assign_targets(freqs: np.ndarray, energy: np.ndarray) -> dict[str, int]:
-    """Pair the Table 2.2 targets with computed modes by type.
+def shape_overlap(energy: np.ndarray, target: TargetMode) -> np.ndarray:
+    """Overlap ``sum_c min(e_c, s_c)`` in [0, 1] of modes' strain-energy shares ``e`` with the
+    shape ``s`` a target's description implies (1: the described components carry all the
+    strain energy in the described proportions; 0: none of it)."""
+    s = np.array([target.shape.get(c, 0.0) for c in ENERGY_CLASSES])
+    return np.minimum(np.atleast_2d(energy), s[None]).sum(axis=1)
 
-    The in-plane target (9.662 Hz) goes to the first mode whose strain energy is mostly wing
-    in-plane bending, the torsion target (31.74 Hz) to the first remaining mode with at least
-    35 % wing-torsion energy; the six vertical (flap / fuselage / HT bending) targets go, in
-    ascending order, to the lowest modes that are not in-plane dominated (their labels in the
-    seed are themselves mixtures, so order is the criterion there).
+
+#: Weight of the log-frequency distance in the pairing cost (only breaks ties between modes of
+#: the same shape, e.g. 1st vs 2nd wing bending) and the smallest admissible shape overlap.
+PAIRING_FREQ_WEIGHT = 0.2
+PAIRING_MIN_OVERLAP = 0.25
+
+
+def pairing_cost(freqs: np.ndarray, energy: np.ndarray,
+                 targets: tuple[TargetMode, ...] = TARGETS) -> np.ndarray:
+    """(n_targets, n_modes) cost ``-overlap + w |log(f / f_target)|`` (inf if inadmissible)."""
+    f = np.asarray(freqs, float)
+    C = np.empty((len(targets), len(f)))
+    for i, t in enumerate(targets):
+        ov = shape_overlap(energy, t)
+        C[i] = -ov + PAIRING_FREQ_WEIGHT * np.abs(np.log(np.maximum(f, 1e-6) / t.hz))
+        C[i, ov < PAIRING_MIN_OVERLAP] = np.inf
+    return C
+
+
+def assign_targets(freqs: np.ndarray, energy: np.ndarray,
+                   targets: tuple[TargetMode, ...] = TARGETS) -> dict[str, int]:
+    """Pair the Table 2.2 targets with computed modes by shape.
+
+    A one-to-one assignment (:func:`scipy.optimize.linear_sum_assignment`) minimising
+    :func:`pairing_cost`: the strain-energy overlap with the described shape decides, the
+    frequency distance only separates modes of the same shape. A target with no mode of
+    overlap >= ``PAIRING_MIN_OVERLAP`` stays unpaired (absent from the result).
+
+    Returns
+    -------
+    dict target name -> index into ``freqs``
     """
-    order = [int(i) for i in np.argsort(freqs)]
-    inplane = [i for i in order if energy[i, 2] >= 0.5]
-    out: dict[str, int] = {}
-    if inplane:
-        out["wing 1st in-plane"] = inplane[0]
-    tors = [i for i in order if energy[i, 1] >= 0.35 and i not in inplane]
-    if tors:
-        out["wing 1st torsion"] = tors[0]
-    rest = [i for i in order if i not in inplane and i not in tors[:1]]
-    names = [k for k in TARGETS_HZ if k not in ("wing 1st torsion", "wing 1st in-plane")]
-    out.update(zip(names, rest, strict=False))
-    return out
+    from scipy.optimize import linear_sum_assignment
+
+    C = pairing_cost(freqs, energy, targets)
+    big = 1e6
+    rows, cols = linear_sum_assignment(np.where(np.isfinite(C), C, big))
+    return {targets[r].name: int(c) for r, c in zip(rows, cols, strict=True) if C[r, c] < big}
+
+
+def tie_ht_torsion(st: Stiffness) -> Stiffness:
+    """HT torsion stiffness from its bending stiffness and the wing's GJ/EI ratio.
+
+    No Table 2.2 mode is an HT torsion mode, so ``gj_ht`` has no frequency to be tuned to;
+    the HT box is assumed built like the wing box (same torsion-to-bending stiffness ratio at
+    the root). Tuning it freely let it fall to fit a bending target (HT GJ ~740x below the
+    wing's, an 18 Hz HT torsion mode and HT flutter at ~258 m/s).
+    """
+    from dataclasses import replace
+
+    return replace(st, gj_ht=st.ei_ht * st.gj_wing / st.ei_wing)
 
 
 def _unpack(v: np.ndarray, masses: MassBudget) -> tuple[Stiffness, MassBudget]:
@@ -425,15 +534,29 @@ def _unpack(v: np.ndarray, masses: MassBudget) -> tuple[Stiffness, MassBudget]:
 
     mb = replace(masses, fuel=float(np.exp(v[8])), fuel_eta=float(v[10]),
                  engine_offset=(float(v[9]), masses.engine_offset[1], masses.engine_offset[2]))
-    return Stiffness.from_vector(v[:8]), mb
+    return tie_ht_torsion(Stiffness.from_vector(v[:8])), mb
 
 
 def _residual(v, x_cg, masses):
+    """Weighted log-frequency errors of the shape-paired modes plus shape residuals.
+
+    The pairing is redone by shape (:func:`assign_targets`) at every evaluation, so the
+    residual is only piecewise smooth where two modes of similar energy shares trade places;
+    tracking the start shapes by MAC instead let the fit morph modes into other shapes.
+    """
     st, mb = _unpack(v, masses)
     mm = modal_analysis(build_beam_model(st, x_cg=x_cg, masses=mb), f_max=80.0)
     a = assign_targets(mm.freqs_hz, mm.energy)
-    res = [np.log(mm.freqs_hz[a[k]] / TARGETS_HZ[k]) if k in a else 1.0 for k in TARGETS_HZ]
-    return np.array(res)
+    res = [t.weight * np.log(mm.freqs_hz[a[t.name]] / t.hz) if t.name in a else 1.0
+           for t in TARGETS]
+    # keep every paired mode's shape close to its description (a mode may not reach a target
+    # frequency by turning into another shape)
+    ov = [shape_overlap(mm.energy[a[t.name]], t)[0] if t.name in a else 0.0 for t in TARGETS]
+    return np.r_[res, SHAPE_RESIDUAL_WEIGHT * (1.0 - np.array(ov))]
+
+
+#: Weight of the (1 - shape overlap) residuals in :func:`tune_stiffness`.
+SHAPE_RESIDUAL_WEIGHT = 0.05
 
 
 @dataclass(frozen=True)
@@ -449,11 +572,13 @@ class TunedStructure:
 def tune_stiffness(*, x_cg: float, masses: MassBudget | None = None,
                    start: Stiffness | None = None, max_nfev: int = 200,
                    restarts: int = 2) -> TunedStructure:
-    """Least-squares fit of stiffness (and fuel mass, engine offset) to seed Table 2.2.
+    """Least-squares fit of stiffness (and fuel mass, engine offset) to Table 2.2.
 
-    Eleven parameters (the eight of :class:`Stiffness`, the half-model fuel mass, the engine cg
-    offset ahead of the elastic axis and the outboard end of the fuel tank) against the eight
-    target frequencies; log-frequency residuals, bounds within a factor ~20 of the guess.
+    Ten parameters (seven of :class:`Stiffness` -- ``gj_ht`` is tied by
+    :func:`tie_ht_torsion` --, the half-model fuel mass, the engine cg offset ahead of the
+    elastic axis and the outboard end of the fuel tank) against the eight target frequencies
+    of the shape-paired modes (log-frequency residuals) plus small shape residuals; bounds
+    within a factor ~20 of the guess.
 
     Parameters
     ----------
@@ -465,7 +590,7 @@ def tune_stiffness(*, x_cg: float, masses: MassBudget | None = None,
     max_nfev : int
         Evaluation budget per :func:`scipy.optimize.least_squares` call.
     restarts : int
-        Restarts from the last point (the mode pairing makes the residual piecewise smooth).
+        Restarts from the last point (the shape pairing makes the residual piecewise smooth).
     """
     mb = masses or MassBudget()
     v0 = np.r_[(start or Stiffness()).as_vector(), np.log(mb.fuel), mb.engine_offset[0],
@@ -482,4 +607,15 @@ def tune_stiffness(*, x_cg: float, masses: MassBudget | None = None,
                             diff_step=3e-3, bounds=(lo, hi), x_scale="jac")
         v, nfev = sol.x, nfev + sol.nfev
     st, mb = _unpack(v, mb)
-    return TunedStructure(stiffness=st, masses=mb, rel_errors=np.exp(sol.fun) - 1.0, nfev=nfev)
+    w = np.array([t.weight for t in TARGETS])
+    rel = np.exp(sol.fun[:len(TARGETS)] / w) - 1.0
+    return TunedStructure(stiffness=st, masses=mb, rel_errors=rel, nfev=nfev)
+
+
+#: Result of :func:`tune_stiffness` (shape pairing, HT torsion tied) from an engineering start,
+#: cg from the static margin; kept so a data rebuild without re-tuning is deterministic. The
+#: FE-level frequency errors it leaves are listed in the aircraft results README.
+TUNED_STIFFNESS = tie_ht_torsion(Stiffness(
+    ei_wing=1.106367e9, n_wing=4.007080, gj_wing=2.624836e9, ei_wing_inplane=6.966069e9,
+    ei_fus_fwd=2.722298e9, ei_fus_aft=1.851268e9, ei_ht=1.987602e7, gj_ht=0.0))
+TUNED_MASSES = MassBudget(fuel=4270.382, engine_offset=(-1.990715, 0.0, -0.5), fuel_eta=0.85)

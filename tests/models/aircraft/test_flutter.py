@@ -1,19 +1,21 @@
-"""Flutter: p-k (exact GAFs) vs the RFA state space, and the p-k tracking itself.
+"""Flutter: p-k (exact GAFs) vs the RFA state space, the tracking, and the flutter-speed API.
 
-Regression for the branch swap of the HT mode e3 onto the in-plane mode e4 (p-k used to start at
-100 m/s from the in-vacuo roots and missed the ~11.4 Hz flutter root the state space showed).
+The thesis finds no flutter up to 300 m/s (M 0.71, rho 0.53 kg/m^3); so does this model once
+its modes are paired by shape (the former order-paired model had an 18 Hz HT-torsion mode and
+HT flutter at ~258 m/s).
 """
 
 import numpy as np
 import pytest
 
-from lmi_sof.models.aircraft import aircraft
+from lmi_sof.errors import ShapeError
+from lmi_sof.models.aircraft import GustParameterError, aircraft
 from lmi_sof.models.aircraft.flutter import (
     pk_flutter,
     pk_matched_roots,
-    state_space_flutter_speed,
     state_space_roots,
 )
+from lmi_sof.models.aircraft.model import MEASUREMENTS
 
 RHO = 0.53
 
@@ -24,7 +26,7 @@ def setup():
     g = m.gafs
     im = g.at_mach(0.71)
     Qhh = g.Qhh[im][:, m.keep][:, :, m.keep]
-    V = np.arange(200.0, 300.1, 5.0)
+    V = np.arange(200.0, 320.1, 5.0)
     pk = pk_flutter(m.structure, k=g.k, Qhh=Qhh, velocities=V, rho=RHO, b_ref=g.b_ref)
     return m, Qhh, pk
 
@@ -46,19 +48,18 @@ def test_pk_branches_distinct_and_match_scan(setup):
         assert abs(scan[j].imag / (2 * np.pi) - f) < 0.02 and abs(zs[j] - z) < 2e-3, (f, z)
 
 
-def test_state_space_and_pk_flutter_agree(setup):
-    m, _, pk = setup
-    v_pk = pk.flutter_speed()
-    name, f_pk = pk.flutter_branch()
-    assert name == "e3" and 240.0 < v_pk < 275.0 and abs(f_pk - 11.4) < 0.5
-    v_ss, f_ss = state_space_flutter_speed(m.structure, m.fits["h"], m.fits["g"], rho=RHO,
-                                           b_ref=m.gafs.b_ref, v_grid=[220.0, 250.0, 280.0],
-                                           tol=0.5)
-    assert abs(v_ss / v_pk - 1) < 0.04, (v_ss, v_pk)
-    assert abs(f_ss / f_pk - 1) < 0.03, (f_ss, f_pk)
+def test_pk_flutter_free_below_300(setup):
+    _, _, pk = setup
+    assert np.all(pk.damping[pk.velocity <= 300.0] > 0)
+    assert pk.flutter_speed() > 300.0
 
 
-def test_state_space_stable_at_design_speed_and_matches_pk_below_flutter(setup):
+def test_state_space_flutter_free_below_300(setup):
+    m, _, _ = setup
+    assert m.flutter_speed(v_min=150.0, v_max=300.0, dv=25.0) == np.inf
+
+
+def test_state_space_stable_at_design_speed_and_matches_pk(setup):
     m, _, pk = setup
     ev = state_space_roots(m.structure, m.fits["h"], m.fits["g"], velocity=m.velocity,
                            rho=RHO, b_ref=m.gafs.b_ref)
@@ -74,3 +75,47 @@ def test_state_space_stable_at_design_speed_and_matches_pk_below_flutter(setup):
         assert abs(evu[c].imag / (2 * np.pi) / f - 1) < 0.02, name
         # p-k damping is itself approximate off the imaginary axis (damped roots)
         assert abs(zs[c] - z) < 0.02 + 0.1 * z, (name, zs[c], z)
+
+
+def test_flutter_speed_finds_an_instability():
+    """Negative structural damping: the aerodynamically undamped in-plane mode is unstable at
+    every speed, so both methods report the first scanned speed."""
+    m = aircraft(structural_damping=-0.05)
+    assert m.flutter_speed(v_min=100.0, v_max=150.0, dv=25.0) == 100.0
+    assert m.flutter_speed(method="pk", v_min=100.0, v_max=150.0, dv=25.0) == 100.0
+
+
+def test_flutter_speed_closed_loop_zero_gain_is_open_loop(setup):
+    m, _, _ = setup
+    G0 = np.zeros((2, len(MEASUREMENTS)))
+    ev_open = state_space_roots(m.structure, m.fits["h"], m.fits["g"], velocity=300.0,
+                                rho=RHO, b_ref=m.gafs.b_ref)
+    ev_zero = state_space_roots(m.structure, m.fits["h"], m.fits["g"], velocity=300.0,
+                                rho=RHO, b_ref=m.gafs.b_ref, G=G0, measurements=MEASUREMENTS)
+    assert np.allclose(np.sort_complex(ev_open), np.sort_complex(ev_zero))
+    # a large pitch-rate gain on the elevator changes the roots (the loop is really closed)
+    G = G0.copy()
+    G[1, MEASUREMENTS.index("pitch_rate")] = 2.0
+    ev_g = state_space_roots(m.structure, m.fits["h"], m.fits["g"], velocity=300.0, rho=RHO,
+                             b_ref=m.gafs.b_ref, G=G, measurements=MEASUREMENTS)
+    assert np.abs(np.sort_complex(ev_g) - np.sort_complex(ev_open)).max() > 1e-3
+
+
+def test_flutter_speed_bad_input(setup):
+    m, _, _ = setup
+    with pytest.raises(ShapeError):
+        m.flutter_speed(G=np.zeros((3, 3)))
+    with pytest.raises(GustParameterError):
+        m.flutter_speed(G=np.zeros((2, 6)), method="pk")
+    with pytest.raises(GustParameterError):
+        m.flutter_speed(v_min=300.0, v_max=200.0)
+
+
+@pytest.mark.slow
+def test_newton_gla_gain_keeps_flutter_free_below_300(setup):
+    import lmi_sof
+
+    m, _, _ = setup
+    res = lmi_sof.solve(m.sof_problem(), method="newton")
+    assert res.success, res.message
+    assert m.flutter_speed(G=res.G, v_min=150.0, v_max=300.0, dv=25.0) == np.inf

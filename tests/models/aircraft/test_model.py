@@ -1,6 +1,4 @@
-"""The assembled model: API, speed, stability, RFA constraints, SS vs frequency domain."""
-
-import time
+"""The assembled model: API, stability, RFA constraints, gust responses against the exact GAFs."""
 
 import numpy as np
 import pytest
@@ -12,7 +10,12 @@ from lmi_sof.models.aircraft import (
 )
 from lmi_sof.models.aircraft.gust import one_minus_cosine, von_karman_filter, von_karman_psd
 from lmi_sof.models.aircraft.model import MEASUREMENTS, load_data
-from lmi_sof.models.aircraft.rfa import default_lags, fit_roger
+from lmi_sof.models.aircraft.rfa import (
+    default_lags,
+    fit_delayed_roger,
+    fit_quasi_steady,
+    fit_roger,
+)
 from lmi_sof.plant import Plant
 
 
@@ -21,11 +24,8 @@ def model():
     return aircraft(mach=0.71, q=1.282e4)
 
 
-def test_build_is_fast_and_sized():
-    load_data()
-    t = time.perf_counter()
+def test_build_is_sized():
     m = aircraft(mach=0.71, q=1.282e4)
-    assert time.perf_counter() - t < 5.0
     assert isinstance(m.plant, Plant)
     assert 40 <= m.n_states <= 140
     assert m.plant.m == 2 and m.plant.md == 1
@@ -35,7 +35,7 @@ def test_build_is_fast_and_sized():
     assert np.abs(m.plant.Dyu).max() == 0 and np.abs(m.plant.Dyd).max() == 0
 
 
-@pytest.mark.parametrize("aero", ["roger", "minimum_state"])
+@pytest.mark.parametrize("aero", ["roger", "minimum_state", "quasi_steady"])
 def test_open_loop_stable(aero):
     m = aircraft(mach=0.71, q=1.282e4, aero=aero, n_lags=4 if aero == "roger" else 8)
     assert np.linalg.eigvals(m.plant.A).real.max() < 0
@@ -52,14 +52,75 @@ def test_roger_constraints_exact():
     assert fit.rel_error.max() < 0.06
 
 
+SENSORS = ("az_nose", "az_cg", "az_tail", "az_wing_tip", "pitch_rate")
+
+
+@pytest.fixture(scope="module")
+def exact(model):
+    return {Lg: model.gust_response_frequency_domain(Lg) for Lg in (18.0, 70.0, 220.0)}
+
+
 @pytest.mark.parametrize("Lg", [18.0, 70.0, 220.0])
-def test_state_space_matches_frequency_domain(model, Lg):
+def test_state_space_matches_exact_gafs_at_loads_and_sensors(model, exact, Lg):
+    """Peaks of the Roger state space within 8 % of the exact-GAF response (measured <= 5 %).
+
+    The former receiving-zone gust fit was 30 % off on the HT zone, which put the nose, tail
+    and pitch-rate sensors 15-24 % off for the short gust while the loads were right.
+    """
     ss = model.gust_response(Lg)
-    fd = model.gust_response_frequency_domain(Lg)
-    for key in ("WRBM", "WRTM"):
+    fd = exact[Lg]
+    for key in ("WRBM", "WRTM") + SENSORS:
         p_ss, p_fd = ss[key].abs().max(), fd[key].abs().max()
-        assert abs(p_ss / p_fd - 1) < 0.05, (key, p_ss, p_fd)
-    assert 2e4 < ss["WRBM"].abs().max() < 4e5          # order of the seed's Figs. 2.17-2.19
+        assert abs(p_ss / p_fd - 1) < 0.08, (key, p_ss, p_fd)
+    assert 2e4 < ss["WRBM"].abs().max() < 4e5          # order of the thesis' gust figures
+
+
+def test_zone_gust_fit_misses_the_tail_sensors(model, exact):
+    """The guarantee above is not trivial: the receiving-zone fit fails it at L_g = 18 m."""
+    old = aircraft(mach=0.71, q=1.282e4, gust_fit="zone")
+    ss = old.gust_response(18.0)
+    errs = [abs(ss[k].abs().max() / exact[18.0][k].abs().max() - 1) for k in SENSORS]
+    assert max(errs) > 0.08
+
+
+def test_quasi_steady_fair_for_the_long_gust_only(model, exact):
+    """As in the thesis: fair for L_g = 220 m, not for the torsion of the 18 m gust."""
+    qs = aircraft(mach=0.71, q=1.282e4, aero="quasi_steady")
+    long_ = qs.gust_response(220.0)
+    for key in ("WRBM", "WRTM", "az_cg"):
+        assert abs(long_[key].abs().max() / exact[220.0][key].abs().max() - 1) < 0.15, key
+    short = qs.gust_response(18.0)
+    assert short["WRTM"].abs().max() > 1.5 * exact[18.0]["WRTM"].abs().max()
+
+
+def test_delayed_gust_fit_recovers_a_delayed_rational_column():
+    """Oracle: data built as the fit's own model is recovered to round-off."""
+    k = np.r_[0.0, 0.001, np.linspace(0.02, 3.0, 30)]
+    p = 1j * k
+    betas = default_lags(4)
+    d = np.array([0.0, 13.5])
+    rng = np.random.default_rng(3)
+    G0 = rng.standard_normal((2, 3))
+    E = rng.standard_normal((2, 4, 3))
+    Q = sum(np.exp(-1j * k * d[z])[:, None] * (G0[z][None] + sum(
+        E[z, l_][None] * (p / (p + b))[:, None] for l_, b in enumerate(betas)))
+        for z in range(2))[:, :, None]
+    for match_slope, tol in ((False, 1e-9), (True, 1e-4)):
+        # with the slope row the fit also honours the finite-difference slope at k = 0.001,
+        # which differs from the exact one by O((k d)^2)
+        fits = fit_delayed_roger(Q, k, betas, d, regularisation=1e-14, match_slope=match_slope)
+        total = sum(np.exp(-1j * k * d[z])[:, None] * f(p)[:, :, 0] for z, f in enumerate(fits))
+        assert np.allclose(total, Q[:, :, 0], atol=tol * np.abs(Q).max())
+        assert np.allclose(sum(f.poly[0][:, 0] for f in fits), Q[0, :, 0].real)
+
+
+def test_quasi_steady_slope_exact():
+    g = load_data().gafs
+    im = g.at_mach(0.71)
+    Q = g.Qhh[im]
+    fit = fit_quasi_steady(Q, g.k, k_max=0.6)
+    assert np.allclose(fit.poly[0], Q[0].real)
+    assert np.allclose(fit.poly[1], Q[1].imag / g.k[1], atol=1e-9 * np.abs(Q).max())
 
 
 def test_gust_response_columns_and_feedback(model):

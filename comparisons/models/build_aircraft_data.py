@@ -1,7 +1,8 @@
-"""Rebuild the shipped aircraft data: ``python -m lmi_sof.models.aircraft.build_data``.
+"""Rebuild the shipped aircraft data: ``python -m comparisons.models.build_aircraft_data``.
 
-Steps (seed chapter 2): VLM neutral point -> cg from the static margin of Table 2.4 -> beam
-model tuned to Table 2.2 -> modes -> panelaero DLM (full span, folded) at Mach 0.5, 0.6, 0.71,
+Steps (the thesis' chapter 2): VLM neutral point -> cg from the static margin of Table 2.4 -> beam
+model tuned to Table 2.2 (modes paired by shape) -> modes -> modal-stiffness update of the
+paired modes -> panelaero DLM (full span, folded) at Mach 0.5, 0.6, 0.71,
 0.8 and 20 reduced frequencies 0..3 -> generalized forces, gust columns per receiving zone and
 load rows -> panel-convergence study (three meshes, M 0.71). Writes
 ``lmi_sof/models/aircraft/data/gra_dlm.npz`` (a few hundred kB). Takes a few minutes on two
@@ -17,34 +18,39 @@ from pathlib import Path
 
 import numpy as np
 
-from .aero import MESH_LEVELS, build_mesh, rigid_derivatives, steady_qjj, symmetric_qjj
-from .coupling import GustZones, load_rows, panel_shapes, project_gafs, structural_outputs
-from .geometry import GRA
-from .structure import (
+from lmi_sof.models.aircraft.aero import (
+    MESH_LEVELS,
+    build_mesh,
+    rigid_derivatives,
+    steady_qjj,
+    symmetric_qjj,
+)
+from lmi_sof.models.aircraft.coupling import (
+    GustZones,
+    load_rows,
+    panel_shapes,
+    project_gafs,
+    structural_outputs,
+)
+from lmi_sof.models.aircraft.geometry import GRA
+from lmi_sof.models.aircraft.model import DATA_FILE
+from lmi_sof.models.aircraft.structure import (
     TARGETS_HZ,
-    MassBudget,
-    Stiffness,
+    TUNED_MASSES,
+    TUNED_STIFFNESS,
     assign_targets,
     build_beam_model,
     modal_analysis,
     tune_stiffness,
 )
 
-DATA_FILE = Path(__file__).with_name("data") / "gra_dlm.npz"
 MACHS = (0.5, 0.6, 0.71, 0.8)
 K_RED = np.array([0.0, 0.001, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.85, 1.0,
                   1.2, 1.4, 1.7, 2.0, 2.5, 3.0])
 F_MAX_HZ = 40.0
-
-#: Result of the least-squares tuning (``tune_stiffness`` from an engineering start, cg from the
-#: static margin); kept here so a rebuild without --retune is deterministic. FE-level errors
-#: left by it (-6.2 % on the 1st wing bending, +7.9 % on the torsion-dominated mode, <= 2.3 %
-#: elsewhere) are removed by the modal-stiffness update in :func:`build`.
-TUNED_STIFFNESS = Stiffness(ei_wing=1.118448e9, n_wing=3.995489, gj_wing=2.795210e9,
-                            ei_wing_inplane=6.925928e9, ei_fus_fwd=2.773760e9,
-                            ei_fus_aft=1.843010e9, ei_ht=2.005072e7, gj_ht=3.776877e6)
-TUNED_MASSES = MassBudget(fuel=4275.976, engine_offset=(-1.960013, 0.0, -0.5), fuel_eta=0.85)
-
+#: HT torsion stiffness factors of the flutter sensitivity (1 = the tied value; 0.077 puts the
+#: HT torsion at the 18 Hz of the former order-paired model).
+HT_GJ_FACTORS = (0.077, 0.1, 0.12, 0.15, 0.2, 0.35, 1.0)
 
 def cached_qjj(mesh, mach: float, k: np.ndarray, b: float, cache: Path | None) -> np.ndarray:
     """:func:`symmetric_qjj`, optionally memoised on disk (the AICs do not depend on the modes,
@@ -61,8 +67,77 @@ def cached_qjj(mesh, mach: float, k: np.ndarray, b: float, cache: Path | None) -
     return Q
 
 
+def updated_modes(beam, *, modal_update: bool = True, f_max: float = F_MAX_HZ):
+    """Modes of ``beam`` paired with Table 2.2 by shape, with the modal-stiffness update.
+
+    The paired modes get the Table 2.2 frequency exactly (a diagonal correction of the
+    generalized stiffness; mode shapes unchanged), the others keep the FE value; modes are
+    re-sorted by frequency. Returns ``(modal, f_fe, assign, structural_outputs)``.
+    """
+    modal = modal_analysis(beam, f_max=f_max)
+    assign = assign_targets(modal.freqs_hz, modal.energy)
+    f_fe = modal.freqs_hz.copy()
+    f_new = f_fe.copy()
+    if modal_update:
+        for name, i in assign.items():
+            f_new[i] = TARGETS_HZ[name]
+    order = np.argsort(f_new)
+    modal.phi = np.column_stack([modal.phi[:, :2], modal.phi[:, 2:][:, order]])
+    modal.freqs_hz, f_fe = f_new[order], f_fe[order]
+    modal.energy = modal.energy[order]
+    modal.kinetic = modal.kinetic[order]
+    modal.labels = [modal.labels[i] for i in order]
+    assign = {name: int(np.flatnonzero(order == i)[0]) for name, i in assign.items()}
+    so = structural_outputs(beam, modal)
+    # keep the mode-displacement loads consistent with the updated modal stiffness
+    so.mode_displacement[:, 2:] *= (modal.freqs_hz / f_fe) ** 2
+    return modal, f_fe, assign, so
+
+
+def ht_torsion_sensitivity(stiff, masses, x_cg, mesh, Qs, *, factors=HT_GJ_FACTORS,
+                           rho: float = 0.53, log=print) -> np.ndarray:
+    """p-k flutter speed at M 0.71 (``Qs``: its AICs) with the HT GJ scaled by ``factors``.
+
+    Modes to 70 Hz so the HT torsion mode is in every basis; the paired modes updated as in
+    the shipped data. Rows ``(factor, HT torsion Hz, V_flutter m/s, f_flutter Hz)``.
+    """
+    from dataclasses import replace
+
+    from lmi_sof.models.aircraft.actuators import Actuator
+    from lmi_sof.models.aircraft.flutter import pk_flutter
+    from lmi_sof.models.aircraft.model import ShippedData, generalized_structure
+    from lmi_sof.models.aircraft.structure import ENERGY_CLASSES
+
+    b = GRA.b_ref
+    rows = []
+    for fac in factors:
+        beam = build_beam_model(replace(stiff, gj_ht=stiff.gj_ht * fac), x_cg=x_cg,
+                                masses=masses)
+        modal, f_fe, _, so = updated_modes(beam, f_max=70.0)
+        # the lowest mode with a sizeable HT-torsion share (bending and torsion mix)
+        tors = modal.energy[:, ENERGY_CLASSES.index("HT torsion")]
+        it = int(np.flatnonzero(tors >= 0.3)[np.argmin(f_fe[tors >= 0.3])])
+        Zl, Zj, Sj = panel_shapes(beam, modal, mesh)
+        Qhh = project_gafs(Qs, K_RED, b, mesh, Zl, Zj, Sj, load_rows(mesh, beam),
+                           GustZones())[0]
+        raw = {"acc": so.acc, "pitch": so.pitch, "inertial": so.inertial,
+               "mode_displacement": so.mode_displacement,
+               "sensor_names": np.array(so.sensor_names)}
+        st, keep = generalized_structure(ShippedData(None, modal.freqs_hz, [], raw),
+                                         n_modes=None, zeta=0.015,
+                                         actuators=(Actuator(), Actuator()))
+        pk = pk_flutter(st, k=K_RED, Qhh=Qhh[:, keep][:, :, keep],
+                        velocities=np.arange(100.0, 400.1, 5.0), rho=rho, b_ref=b)
+        br = pk.flutter_branch()
+        rows.append((fac, f_fe[it], pk.flutter_speed(), br[1] if br else np.nan))
+        log(f"HT GJ x {fac:.3g}: HT torsion {f_fe[it]:.1f} Hz, p-k flutter "
+            f"{pk.flutter_speed():.1f} m/s")
+    return np.array(rows)
+
+
 def build(*, retune: bool = False, out: Path = DATA_FILE, convergence: bool = True,
-          verbose: bool = True, cache: Path | None = None, modal_update: bool = True) -> Path:
+          verbose: bool = True, cache: Path | None = None, modal_update: bool = True,
+          sensitivity: bool = True) -> Path:
     """Compute everything and write the npz; returns its path."""
     t0 = time.perf_counter()
 
@@ -83,28 +158,15 @@ def build(*, retune: bool = False, out: Path = DATA_FILE, convergence: bool = Tr
     else:
         stiff, masses = TUNED_STIFFNESS, TUNED_MASSES
     beam = build_beam_model(stiff, x_cg=x_cg, masses=masses)
-    modal = modal_analysis(beam, f_max=F_MAX_HZ)
-    assign = assign_targets(modal.freqs_hz, modal.energy)
+    tie = abs(stiff.gj_ht / stiff.ei_ht - stiff.gj_wing / stiff.ei_wing) < 1e-6 * (
+        stiff.gj_wing / stiff.ei_wing)
+    log(f"HT GJ/EI {stiff.gj_ht / stiff.ei_ht:.3f} (wing {stiff.gj_wing / stiff.ei_wing:.3f}, "
+        f"{'tied' if tie else 'NOT tied'})")
+    modal, f_fe, assign, so = updated_modes(beam, modal_update=modal_update)
     for name, i in assign.items():
-        f = modal.freqs_hz[i]
+        f = f_fe[i]
         log(f"  {name:28s} target {TARGETS_HZ[name]:7.3f} Hz  FE {f:7.3f} Hz "
             f"({100 * (f / TARGETS_HZ[name] - 1):+5.2f} %)  [{modal.labels[i]}]")
-    # Modal-space update: the paired modes get the Table 2.2 frequency exactly (a diagonal
-    # correction of the generalized stiffness; mode shapes unchanged). Others keep the FE value.
-    f_fe = modal.freqs_hz.copy()
-    f_new = f_fe.copy()
-    if modal_update:
-        for name, i in assign.items():
-            f_new[i] = TARGETS_HZ[name]
-    order = np.argsort(f_new)
-    modal.phi = np.column_stack([modal.phi[:, :2], modal.phi[:, 2:][:, order]])
-    modal.freqs_hz, f_fe = f_new[order], f_fe[order]
-    modal.energy = modal.energy[order]
-    modal.labels = [modal.labels[i] for i in order]
-    assign = {name: int(np.flatnonzero(order == i)[0]) for name, i in assign.items()}
-    so = structural_outputs(beam, modal)
-    # keep the mode-displacement loads consistent with the updated modal stiffness
-    so.mode_displacement[:, 2:] *= (f_new[order] / f_fe) ** 2
     Zl, Zj, Sj = panel_shapes(beam, modal, mesh)
     R = load_rows(mesh, beam)
     zones = GustZones()
@@ -112,6 +174,8 @@ def build(*, retune: bool = False, out: Path = DATA_FILE, convergence: bool = Tr
     rigid = []
     for M in MACHS:
         Qs = cached_qjj(mesh, M, K_RED, b, cache)
+        if abs(M - 0.71) < 1e-9:
+            Qs071 = Qs
         for key, val in zip(out_Q, project_gafs(Qs, K_RED, b, mesh, Zl, Zj, Sj, R, zones),
                             strict=True):
             out_Q[key].append(val)
@@ -124,6 +188,9 @@ def build(*, retune: bool = False, out: Path = DATA_FILE, convergence: bool = Tr
         log(f"Mach {M}: DLM done; CL_alpha {r.CL_alpha:.3f} Cm_alpha {r.Cm_alpha:.3f} "
             f"SM {r.static_margin:.3f} m")
     data = {key: np.array(v) for key, v in out_Q.items()}
+    if sensitivity:
+        data["ht_sensitivity"] = ht_torsion_sensitivity(stiff, masses, x_cg, mesh, Qs071,
+                                                        log=log)
     conv = {}
     if convergence:
         kc = np.array([0.0, 0.1, 0.5, 1.0, 2.0])
@@ -149,6 +216,7 @@ def build(*, retune: bool = False, out: Path = DATA_FILE, convergence: bool = Tr
         out, mach=np.array(MACHS), k=K_RED, b_ref=b, x_cg=x_cg, x_np=rd.x_np,
         zone_names=np.array(zones.names), zone_x_ref=np.array(zones.x_ref), zone_x0=zones.x0,
         freqs_hz=modal.freqs_hz, freqs_fe_hz=f_fe, mode_labels=labels, energy=modal.energy,
+        kinetic=modal.kinetic, inertial_shear=so.inertial_shear,
         target_names=np.array(list(assign)), target_modes=np.array(list(assign.values())),
         acc=so.acc, pitch=so.pitch, inertial=so.inertial, mode_displacement=so.mode_displacement,
         sensor_names=np.array(so.sensor_names), rigid=np.array(rigid),
@@ -164,11 +232,14 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--retune", action="store_true", help="re-run the stiffness tuning")
     ap.add_argument("--no-convergence", action="store_true", help="skip the mesh study")
+    ap.add_argument("--no-sensitivity", action="store_true",
+                    help="skip the HT-torsion flutter sensitivity")
     ap.add_argument("--out", type=Path, default=DATA_FILE)
     ap.add_argument("--cache", type=Path, default=None,
                     help="directory to memoise the panel AICs in (not shipped)")
     a = ap.parse_args(argv)
-    build(retune=a.retune, out=a.out, convergence=not a.no_convergence, cache=a.cache)
+    build(retune=a.retune, out=a.out, convergence=not a.no_convergence, cache=a.cache,
+          sensitivity=not a.no_sensitivity)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,1 @@
+"""Scripts that build and report the physical models (not part of the installed library)."""
