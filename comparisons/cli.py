@@ -96,8 +96,8 @@ def _add_run_options(p: argparse.ArgumentParser, command: str) -> None:
                         "subset, aircraft, CRM, every method, starts 0,1, timeout 30 s), "
                         "'sweep' (all 62 COMPleib x newton, ilmi, bfgs, anderson-moore, "
                         "timeout 60 s), 'heavy' (aircraft and CRM with the SDP methods, "
-                        "timeout 300 s), 'weights' (control-weight sweep on aircraft and "
-                        "CRM, descent methods); other options override it")
+                        "timeout 240 s, one at a time), 'weights' (control-weight sweep on "
+                        "aircraft and CRM, descent methods); other options override it")
     g.add_argument("--cases", action="append", metavar="LIST",
                    help="comma-separated cases or groups: HE1-lq, HE1-h2, any COMPleib name "
                         "(AC5, NN1, ...), aircraft[key=value,...], crm[key=value,...], "
@@ -136,9 +136,10 @@ def _add_run_options(p: argparse.ArgumentParser, command: str) -> None:
                         "'run'")
     g.add_argument("--threads", type=_integer(1), default=1, metavar="N",
                    help="BLAS/OpenMP threads per run (default 1)")
-    g.add_argument("--memory", type=_number(0.0, strict=False), default=8.0, metavar="GB",
-                   help="address-space cap of each run's process in GiB (default 8; 0: no "
-                        "cap); a run over it fails as an 'error' row instead of swapping")
+    g.add_argument("--memory", type=_number(0.0, strict=False), default=None, metavar="GB",
+                   help="address-space cap of each run's process in GiB (default: the "
+                        "preset's, else 8; 0: no cap); a run over it fails with a "
+                        "MemoryError row instead of pushing the machine into swap")
     g = p.add_argument_group("storage")
     where = ("default results/local, or results with --publish" if command == "main" else
              "default results for a preset, else results/local")
@@ -245,7 +246,9 @@ def _config(args: argparse.Namespace, command: str) -> SweepConfig:
     cfg.seed, cfg.grace = args.seed, args.grace
     if args.jobs is not None:
         cfg.jobs = args.jobs
-    cfg.threads, cfg.isolation, cfg.memory = args.threads, args.isolation, args.memory
+    cfg.threads, cfg.isolation = args.threads, args.isolation
+    if args.memory is not None:
+        cfg.memory = args.memory
     cfg.force, cfg.code = args.force, args.code_version
     cfg.retry = tuple(s.strip() for s in args.retry.split(",") if s.strip())
     return cfg
