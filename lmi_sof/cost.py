@@ -27,6 +27,7 @@ from scipy.linalg import matrix_balance
 
 from .errors import NotStabilizingError
 from .lyapunov import closed_loop_factorization
+from .stability import MARGINAL_RTOL
 
 __all__ = ["CostModel", "CostPoint", "cost", "gradient", "hessian"]
 
@@ -41,7 +42,9 @@ class CostPoint:
     G_hat, G : ndarray
         Physical and transformed gain.
     stable : bool
-        Closed loop Hurwitz (and well posed); ``J = inf`` otherwise.
+        Closed loop well posed and Hurwitz with a resolvable margin, ``α < -sqrt(eps) ρ``
+        (``α``, ``ρ`` spectral abscissa and radius; see :mod:`lmi_sof.stability`);
+        ``J = inf`` otherwise.
     J : float
         ``tr(P W3) >= 0``.
     abscissa : float
@@ -196,7 +199,10 @@ class CostModel:
         if not np.all(np.isfinite(Acl)):
             return CostPoint(G_hat, G, False, np.inf, np.inf)
         lyap = closed_loop_factorization(Acl, path=self.path)
-        if not lyap.is_stable:
+        # a margin below sqrt(eps) of the spectrum's size cannot be told from instability
+        # (a defective eigenvalue moves by that much under rounding; COMPleib TF3 ends at
+        # abscissa -1.6e-11 by one eigen-solver and +4e-8 by another): not admissible
+        if not lyap.is_stable or lyap.abscissa >= -MARGINAL_RTOL * lyap.radius:
             return CostPoint(G_hat, G, False, np.inf, lyap.abscissa, lyap)
         # W1 = F1'F1 and W3 = F3 F3' exactly (completion of the squares of the weights)
         F1 = pr.C1 - pr.D12 @ G @ C           # closed-loop performance output map

@@ -58,7 +58,14 @@ class SchurLyapunov:
     def __init__(self, A: np.ndarray):
         self.T, self.Z = schur(np.asarray(A, dtype=float), output="real")
         # LAPACK's standardised real Schur form puts Re(λ) of each 2x2 block on its diagonal
-        self.abscissa = float(np.max(np.diag(self.T)))
+        d = np.diag(self.T)
+        self.abscissa = float(np.max(d))
+        # spectral radius from the 1x1 and 2x2 diagonal blocks (|λ|^2 = det of a 2x2 block)
+        mod = np.abs(d)
+        for i in np.flatnonzero(np.diag(self.T, -1)):
+            blk = self.T[i:i + 2, i:i + 2]
+            mod[i] = mod[i + 1] = np.sqrt(abs(np.linalg.det(blk)))
+        self.radius = float(np.max(mod)) if mod.size else 0.0
         self.nsolve = 0
 
     @property
@@ -155,6 +162,7 @@ class EigenLyapunov:
             lam, V = eig(A, check_finite=False)
         self.lam, self.V = lam, V
         self.abscissa = float(np.max(lam.real))
+        self.radius = float(np.max(np.abs(lam)))
         try:
             self.W = np.linalg.inv(V)
             self.cond = _spectral_norm(V) * _spectral_norm(self.W)

@@ -5,7 +5,9 @@ local minima (COMPleib HE4 has two about 4.5 % apart), so without a start gain N
 polishes a *portfolio* of starts and returns the best minimum it meets:
 
 1. ``"continuation"``: the first stabilising gain of :func:`stabilize` (shift homotopy,
-   spectral-abscissa minimisation when the homotopy stalls); and ``"max-margin"``, that
+   spectral-abscissa minimisation when the homotopy stalls), for ``n <= 30`` polished a
+   second time as ``"continuation (no floor)"`` with the eigenvalue modification ``|λ|``
+   only (no ``δ λ_max`` floor); and ``"max-margin"``, that
    gain pushed by the abscissa BFGS to a stability margin of ``1e-3 ρ(A)`` when its
    margin is smaller (``n <= 150``);
 2. ``"lqr"``: the full-state LQR gain ``K`` projected to output feedback,
@@ -14,8 +16,9 @@ polishes a *portfolio* of starts and returns the best minimum it meets:
 3. ``"lqr-weighted"``: the projection weighted by the LQR closed loop's state covariance
    ``X``, ``G = K X C' (C X C')^{-1}`` (minimises ``E||K x - G C x||^2`` over the
    LQR trajectories; it is the Levine-Athans gain at ``P = X_lqr``);
-4. ``"random i"``: seeded random perturbations of the best start so far, at the scale of
-   that start's gain (log-uniform factor in ``[0.1, 3]``), halved until stabilising.
+4. ``"random i"``: seeded random perturbations of the best minimum so far, entry by entry
+   at the size of that entry (plus a tenth of the mean entry size), times a log-uniform
+   factor in ``[0.03, 1]``, halved until stabilising.
 
 Starts that do not stabilise are skipped (recorded as such). Each start is polished by
 Newton to the common stopping rule; minima are merged when their costs agree to
@@ -133,6 +136,23 @@ def polish(problem, theta0, *, label="", tol=1e-8, maxiter=100, delta=1e-12,
                   maxiter=maxiter, time_limit=time_limit,
                   fallback=anderson_moore_direction(model), t_start=t0, stage=label,
                   history=hist)
+    if out.status != Status.CONVERGED and out.point.stable and delta > 0 and not use_cg and (
+            time_limit is None or time.perf_counter() - t0 < time_limit):
+        # the floor delta * max|λ| on the Hessian's eigenvalues can crawl where the Hessian
+        # is very ill conditioned (COMPleib AC18: eigenvalues from 8e-4 to 6e11, linear
+        # convergence); a second pass with only |λ| (no floor) from where the first ended
+        # converges there, and is kept only if it lowers J
+        hist2: list = []
+        left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
+        out2 = descent(model, out.theta, newton_direction(model, delta=0.0), tol=tol,
+                       maxiter=maxiter, time_limit=left,
+                       fallback=anderson_moore_direction(model), t_start=t0,
+                       stage=label + " (no floor)", history=hist2)
+        if out2.point.stable and out2.point.J <= out.point.J:
+            k0 = out.nit
+            hist += [dict(h, iter=h.get("iter", 0) + k0) for h in hist2[1:]]
+            out = type(out)(out2.theta, out2.point, out2.status, out2.message,
+                            out.nit + out2.nit, hist)
     cert, dec, lam = certify_local_minimum(model, out.point, tol=tol)
     return Polished(label=label, theta0=np.asarray(theta0, float), theta=out.theta,
                     J=float(out.point.J), status=out.status, message=out.message, nit=out.nit,
@@ -141,6 +161,8 @@ def polish(problem, theta0, *, label="", tol=1e-8, maxiter=100, delta=1e-12,
 
 
 def _polish_job(problem, theta0, label, kw):
+    if label.endswith("(no floor)"):
+        kw = dict(kw, delta=0.0)
     return polish(problem, theta0, label=label, **kw)
 
 
@@ -237,6 +259,10 @@ def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0
     cands: list[tuple[str, np.ndarray]] = []
     if stab.success:
         cands.append(("continuation", stab.theta))
+        if problem.n <= 30 and delta > 0:
+            # the same start with the unfloored |λ| modification from the first step: on
+            # COMPleib AC2 and AC12 the two reach different points of a flat boundary valley
+            cands.append(("continuation (no floor)", stab.theta))
         if problem.n <= 150:
             # the same gain pushed to a stability margin of 1e-3 rho(A) by the abscissa
             # BFGS: a different basin when the continuation ends near the boundary (TF1)
@@ -291,15 +317,16 @@ def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0
         # a deterministic budget (iterations, not seconds) keeps the search reproducible
         budget = 10 * max(polished[0].nit, 5)
         ref = min(polished, key=_rank)
-        scale = float(np.linalg.norm(ref.theta)) / np.sqrt(max(ref.theta.size, 1))
-        if scale == 0.0:
-            scale = 1.0
+        # per-entry scale: entries of very different size (AC18: 1e2 next to 1e-4) keep
+        # their relative size; a tenth of the mean magnitude for entries that are ~0
+        mag = np.abs(ref.theta)
+        scale = mag + 0.1 * (float(mag.mean()) if mag.size and mag.mean() > 0 else 1.0)
         spent = 0
         batch = []
         for i in range(n_random):
             th = None
             for _ in range(6):
-                step = scale * 10.0 ** rng.uniform(-1.0, 0.5) * rng.standard_normal(ref.theta.size)
+                step = scale * 10.0 ** rng.uniform(-1.5, 0.0) * rng.standard_normal(ref.theta.size)
                 for _ in range(6):
                     trial = ref.theta + step
                     if _abscissa(problem, trial) < 0:
