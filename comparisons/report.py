@@ -20,8 +20,9 @@ from .store import Store
 __all__ = ["write_report", "load_tables", "method_summary", "case_table", "markdown_table",
            "headline", "headline_text"]
 
-#: Cases that get convergence plots when present (plus every aircraft case).
-CONVERGENCE_CASES = ("HE1-lq", "HE1-h2")
+#: Cases that get convergence plots when present (the headline cases; weight variants
+#: such as ``crm[wuu=10.0]`` get none, to keep the report readable).
+CONVERGENCE_CASES = ("HE1-lq", "HE1-h2", "aircraft", "crm")
 
 _OUTCOMES = ("solved", "suboptimal", "failed", "timeout", "skipped", "error")
 
@@ -408,8 +409,7 @@ def _section(name: str, runs: pd.DataFrame, traces: pd.DataFrame, man: dict, out
           "taken per (case, start) over the pairs solved by both methods.", "",
           markdown_table(method_summary(runs)), ""]
     figs = []
-    conv_cases = [c for c in runs["case"].unique()
-                  if c in CONVERGENCE_CASES or str(c).startswith(("aircraft", "crm"))]
+    conv_cases = [c for c in CONVERGENCE_CASES if c in set(runs["case"])]
     for case in conv_cases:
         for s in sorted(set(runs.loc[runs["case"] == case, "start"].astype(int))):
             fname = f"{name}_convergence_{case.replace('[', '_').replace(']', '')}_s{s}.png"
