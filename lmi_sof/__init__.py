@@ -10,6 +10,7 @@ Public API::
     res.G, res.J, res.status, res.success, res.nit, res.history
     lmi_sof.cost(prob, G)                                 # +inf if not stabilising
     lmi_sof.bounds(prob)                                  # LQR and LQG lower bounds
+    lmi_sof.stabilize(prob, time_limit=None, seed=0)      # a stabilising gain, or the best abscissa
     lmi_sof.method_info()                                 # the methods, options, capabilities
     lmi_sof.set_threads(1)                                # BLAS threads used inside (default 1)
 """
@@ -26,16 +27,19 @@ from .plant import Plant
 from .problem import SOFProblem
 from .result import SOFResult, Status
 from .solvers import available_methods, method_info, solve
+from .solvers.descent.stabilize import StabilizationResult
+from .solvers.descent.stabilize import stabilize as _stabilize
 from .threads import get_threads, limit_blas_threads, set_threads
 
 # the public evaluations run with BLAS limited like solve (see lmi_sof.threads)
 cost = limit_blas_threads(_cost)
 gradient = limit_blas_threads(_gradient)
 hessian = limit_blas_threads(_hessian)
+stabilize = limit_blas_threads(_stabilize)
 
 __version__ = "0.1.0"
 
 __all__ = ["SOFProblem", "Plant", "solve", "cost", "gradient", "hessian", "bounds", "Bounds",
            "SOFResult", "Status", "CostModel", "available_methods", "method_info",
-           "set_threads", "get_threads", "models", "errors",
+           "set_threads", "get_threads", "models", "errors", "stabilize", "StabilizationResult",
            "__version__"]

@@ -16,7 +16,7 @@ def _abscissa(prob, G):
 @pytest.mark.parametrize("name", ["TF1", "NN10"])
 def test_compleib_problems_that_needed_more_than_newton_are_stabilised(name):
     prob = lmi_sof.models.compleib(name)
-    res = stabilize(prob, seed=0)
+    res = lmi_sof.stabilize(prob, seed=0)  # the public entry point
     assert res.success and res.status == "converged"
     assert _abscissa(prob, res.G) < 0
     assert prob.is_admissible(res.G)  # TF1 has pinned feedthrough directions
