@@ -140,25 +140,13 @@ def _kill(proc: subprocess.Popen) -> None:
         pass
 
 
-def _limit_memory(gb: float | None):
-    """``preexec_fn`` capping the child's address space at ``gb`` GiB (``None``: no cap)."""
-    if not gb:
-        return None
-
-    def apply():  # runs in the child between fork and exec
-        import resource
-
-        limit = int(gb * 2**30)
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-
-    return apply
-
-
 def _spawn(args: list[str], threads: int, stdin, stdout, stderr,
            memory: float | None = None) -> subprocess.Popen:
+    env = _child_env(threads)
+    # the child caps its own address space at start-up (no preexec_fn: we spawn from threads)
+    env["COMPARISONS_MEMORY_GB"] = str(memory or 0)
     proc = subprocess.Popen([sys.executable, "-m", "comparisons.worker", *args], stdin=stdin,
-                            stdout=stdout, stderr=stderr, env=_child_env(threads),
-                            start_new_session=True, preexec_fn=_limit_memory(memory))
+                            stdout=stdout, stderr=stderr, env=env, start_new_session=True)
     with _LIVE_LOCK:
         _LIVE.add(proc)
     return proc

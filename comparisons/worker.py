@@ -7,7 +7,8 @@ each) by :mod:`comparisons.runner`. The result file holds
 ``{"row": dict, "trace": DataFrame | None}``.
 
 Environment: ``COMPARISONS_PRELOAD`` (comma-separated modules imported first, e.g.
-to register extra methods for tests).
+to register extra methods for tests); ``COMPARISONS_MEMORY_GB`` (address-space cap of
+this process in GiB, set at start-up; ``0`` or unset: none).
 """
 
 from __future__ import annotations
@@ -165,9 +166,26 @@ def serve() -> int:
     return 0
 
 
+def _cap_memory() -> None:
+    """Apply ``COMPARISONS_MEMORY_GB`` as ``RLIMIT_AS`` (a run over it gets a MemoryError)."""
+    try:
+        gb = float(os.environ.get("COMPARISONS_MEMORY_GB", "0") or 0)
+    except ValueError:
+        gb = 0.0
+    if gb > 0:
+        try:
+            import resource
+
+            limit = int(gb * 2**30)
+            resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        except (ImportError, ValueError, OSError):  # not POSIX, or above the hard limit
+            pass
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: one task (``TASK.json RESULT.pkl``) or ``--serve``."""
     argv = sys.argv[1:] if argv is None else argv
+    _cap_memory()
     if argv == ["--serve"]:
         return serve()
     task_path, result_path = argv

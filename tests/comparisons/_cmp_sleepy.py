@@ -14,3 +14,13 @@ def sleepy(problem, G0=None, *, seconds: float = 0.0, **options):
     """Sleep ``seconds`` (ignoring any time limit), then run Newton."""
     time.sleep(float(seconds))
     return lmi_sof.solve(problem, "newton", G0=G0)
+
+
+@register("hog")
+def hog(problem, G0=None, *, gb: float = 1.0, **options):
+    """Allocate and touch ``gb`` GiB, then run Newton (tests the per-run memory cap)."""
+    import numpy as np
+
+    block = np.ones(int(gb * 2**30 / 8))
+    block[::4096] += 1.0
+    return lmi_sof.solve(problem, "newton", G0=G0)

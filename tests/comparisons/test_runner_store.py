@@ -110,3 +110,11 @@ def test_skips_recorded_without_running(tmp_path):
     assert runs.loc["REA4", "status"] == "skipped" and "discrete" in runs.loc["REA4", "reason"]
     assert runs.loc["HE1-lq", "status"] == "skipped" and "size cap" in runs.loc["HE1-lq",
                                                                                "reason"]
+
+
+def test_memory_cap_fails_the_run_not_the_machine(sleepy_env):
+    out = list(execute([_task("hog[gb=3]", key="big"), _task("hog[gb=0.01]", key="small")],
+                       memory=1.5))
+    big, small = sorted(out, key=lambda o: o.row["key"])
+    assert big.row["status"] in ("solver_error", "error") and "MemoryError" in big.row["reason"]
+    assert small.row["status"] == "converged"
