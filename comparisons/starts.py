@@ -63,7 +63,7 @@ def gain_hash(G) -> str:
 
 def _stable(prob, G) -> bool:
     try:
-        return bool(np.max(np.linalg.eigvals(prob.closed_loop_matrix(G)).real) < 0)
+        return prob.stability(G).stable  # the library's one stability test
     except Exception:  # noqa: BLE001 - ill-posed loop counts as unstable
         return False
 

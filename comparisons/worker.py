@@ -44,7 +44,7 @@ def _recheck(prob, G) -> dict:
     if G.shape != prob.gain_shape or not np.all(np.isfinite(G)):
         return out
     try:
-        out["abscissa"] = float(np.max(np.linalg.eigvals(prob.closed_loop_matrix(G)).real))
+        out["abscissa"] = prob.stability(G).abscissa  # the library's one stability test
     except Exception:  # noqa: BLE001 - ill-posed loop
         return out
     out["stable"] = bool(out["abscissa"] < 0)
