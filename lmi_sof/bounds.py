@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
 
+from .stability import is_stable
+
 __all__ = ["Bounds", "bounds", "lqr_solution"]
 
 
@@ -65,7 +67,7 @@ def lqr_solution(problem) -> LQRSolution:
     X = solve_continuous_are(pr.A, pr.B, pr.Qxx, pr.Quu, s=pr.Qxu)
     X = 0.5 * (X + X.T)
     K = np.linalg.solve(pr.Quu, pr.B.T @ X + pr.Qxu.T)
-    if np.max(np.linalg.eigvals(pr.A - pr.B @ K).real) >= 0:
+    if not is_stable(pr.A - pr.B @ K):
         raise np.linalg.LinAlgError("the Riccati solution is not stabilising")
     return LQRSolution(X=X, K=K, J=float(np.sum(X * pr.Sxx)))
 
@@ -104,7 +106,7 @@ def _lqg_cost(pr, K: np.ndarray, L: np.ndarray) -> float:
     """Closed-loop squared H2 norm with the observer-based controller ``(K, L)``."""
     n = pr.n
     Acl = np.block([[pr.A, -pr.B @ K], [L @ pr.C, pr.A - pr.B @ K - L @ pr.C]])
-    if np.max(np.linalg.eigvals(Acl).real) >= 0:
+    if not is_stable(Acl):
         raise np.linalg.LinAlgError("the LQG loop is not stable")
     Bcl = np.vstack([pr.B1, L @ pr.D21])
     Ccl = np.hstack([pr.C1, -pr.D12 @ K])
