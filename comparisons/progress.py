@@ -60,9 +60,13 @@ class Estimator:
 
     def guess(self, task) -> float:
         """Expected seconds of one run (measured before, else from the size)."""
-        known = self.history.get((task.case, task.method))
-        if known is None:  # the same method under other harness caps
-            known = self.history.get((task.case, task.method.split("[")[0]))
+        case0, method0 = task.case.split("[")[0], task.method.split("[")[0]
+        known = None
+        # this label, then the method under other options, then the case with other parameters
+        for k in ((task.case, task.method), (task.case, method0), (case0, method0)):
+            known = self.history.get(k)
+            if known is not None:
+                break
         limit = task.timeout + task.grace
         if known is not None and known == known:
             return float(min(max(known, 0.05), limit))

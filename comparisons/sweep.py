@@ -236,9 +236,12 @@ def _history(store: Store, out: str) -> dict:
         return {}
     df = pd.concat(frames, ignore_index=True)
     t = pd.to_numeric(df["proc_wall"], errors="coerce")
-    hist = t.groupby([df["case"], df["method"].astype(str).str.split("[").str[0]]).median()
+    case0 = df["case"].astype(str).str.split("[").str[0]
+    method0 = df["method"].astype(str).str.split("[").str[0]
+    loose = t.groupby([case0, method0]).median()
+    hist = t.groupby([df["case"], method0]).median()
     exact = t.groupby([df["case"], df["method"]]).median()
-    return {**hist.dropna().to_dict(), **exact.dropna().to_dict()}
+    return {**loose.dropna().to_dict(), **hist.dropna().to_dict(), **exact.dropna().to_dict()}
 
 
 def run_sweep(cfg: SweepConfig, *, quiet: bool = False, verbose: bool | None = None,
