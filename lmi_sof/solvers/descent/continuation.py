@@ -18,6 +18,7 @@ import numpy as np
 
 from ...cost import CostModel
 from ...result import Status
+from ...stability import spectral_abscissa
 from .directions import anderson_moore_direction, newton_direction
 from .loop import descent
 
@@ -102,9 +103,9 @@ def find_stabilizing_gain(
     stages: list = []
     G = problem.parametrization.gain(theta)
     try:
-        a0 = float(np.max(np.linalg.eigvals(problem.closed_loop_matrix(G)).real))
+        a0 = spectral_abscissa(problem.closed_loop_matrix(G))
     except Exception:  # ill-posed loop at the start (I + G Dyu singular)
-        theta, a0 = np.zeros_like(theta), float(np.max(np.linalg.eigvals(problem.A).real))
+        theta, a0 = np.zeros_like(theta), spectral_abscissa(problem.A)
     if a0 < 0:
         return Initialization(theta, True, Status.CONVERGED, "the start gain already stabilises")
     if problem.n_free == 0:
