@@ -27,7 +27,6 @@ from scipy.linalg import matrix_balance
 
 from .errors import NotStabilizingError
 from .lyapunov import closed_loop_factorization
-from .stability import MARGINAL_RTOL
 
 __all__ = ["CostModel", "CostPoint", "cost", "gradient", "hessian"]
 
@@ -42,9 +41,7 @@ class CostPoint:
     G_hat, G : ndarray
         Physical and transformed gain.
     stable : bool
-        Closed loop well posed and Hurwitz with a resolvable margin, ``α < -sqrt(eps) ρ``
-        (``α``, ``ρ`` spectral abscissa and radius; see :mod:`lmi_sof.stability`);
-        ``J = inf`` otherwise.
+        Closed loop well posed and Hurwitz; ``J = inf`` otherwise.
     J : float
         ``tr(P W3) >= 0``.
     abscissa : float
@@ -199,10 +196,11 @@ class CostModel:
         if not np.all(np.isfinite(Acl)):
             return CostPoint(G_hat, G, False, np.inf, np.inf)
         lyap = closed_loop_factorization(Acl, path=self.path)
-        # a margin below sqrt(eps) of the spectrum's size cannot be told from instability
-        # (a defective eigenvalue moves by that much under rounding; COMPleib TF3 ends at
-        # abscissa -1.6e-11 by one eigen-solver and +4e-8 by another): not admissible
-        if not lyap.is_stable or lyap.abscissa >= -MARGINAL_RTOL * lyap.radius:
+        # plain Hurwitz test: a relative margin below sqrt(eps) is unresolvable only for a
+        # (nearly) defective eigenvalue; COMPleib EB3/EB4 have well-conditioned beam modes
+        # at relative margin 4e-9 that are genuinely stable (the final result is flagged
+        # "marginal" by the run frame instead)
+        if not lyap.is_stable:
             return CostPoint(G_hat, G, False, np.inf, lyap.abscissa, lyap)
         # W1 = F1'F1 and W3 = F3 F3' exactly (completion of the squares of the weights)
         F1 = pr.C1 - pr.D12 @ G @ C           # closed-loop performance output map

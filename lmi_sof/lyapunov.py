@@ -158,13 +158,27 @@ class EigenLyapunov:
 
     def __init__(self, A: np.ndarray, *, lam=None, V=None):
         A = np.asarray(A, dtype=float)
+        U = None
         if lam is None:
-            lam, V = eig(A, check_finite=False)
+            # left eigenvectors cost less than inverting V (0.1 vs 0.25 Schur at n = 1000)
+            lam, U, V = eig(A, left=True, right=True, check_finite=False)
         self.lam, self.V = lam, V
         self.abscissa = float(np.max(lam.real))
         self.radius = float(np.max(np.abs(lam)))
+        self.W = None
+        if U is not None:
+            # W = V^-1 has rows u_i^H / (u_i^H v_i) for distinct eigenvalues
+            d = np.einsum("ij,ij->j", U.conj(), V)
+            if np.all(np.abs(d) > 1e-8):
+                W = U.conj().T / d[:, None]
+                # repeated eigenvalues: LAPACK's left and right vectors need not be
+                # biorthogonal within an eigenspace; a probe W V x = x catches that in O(n^2)
+                x = np.cos(np.arange(V.shape[1]) + 0.5)
+                if np.linalg.norm(W @ (V @ x) - x) <= 1e-10 * np.linalg.norm(x):
+                    self.W = W
         try:
-            self.W = np.linalg.inv(V)
+            if self.W is None:
+                self.W = np.linalg.inv(V)
             self.cond = _spectral_norm(V) * _spectral_norm(self.W)
         except np.linalg.LinAlgError:  # exactly defective
             self.W, self.cond = None, np.inf
