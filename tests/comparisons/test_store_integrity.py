@@ -74,8 +74,10 @@ def _table(tmp_path, n=6):
 
 
 def _report_names(tmp_path, filename):
-    with pytest.warns(DamagedFileWarning, match=filename):
+    """Build the report; it must warn about ``filename`` (other warnings may come too)."""
+    with pytest.warns(DamagedFileWarning) as rec:
         text = write_report(tmp_path).read_text()
+    assert any(filename in str(w.message) for w in rec), [str(w.message) for w in rec]
     return text
 
 
