@@ -27,7 +27,7 @@ from .sensors import Sensor, SensorSet, append_sensors
 from .system import Channel, FlightPoint, GLASystem, Limits
 
 __all__ = ["SENSOR_SETS", "LIMITS", "REFERENCES", "WEIGHTS", "gla_system", "gla_problem",
-           "evaluate"]
+           "evaluate", "gain_on_raw_measurements"]
 
 _ACC, _GYRO = 0.02, 1e-3
 SENSOR_SETS = {
@@ -125,15 +125,30 @@ def gla_problem(model, *, sensors: str = "wing_cg_accel_q", rho: float = 1.0,
     return prob
 
 
+def gain_on_raw_measurements(system: GLASystem, G) -> np.ndarray:
+    """``G`` (on the sensor set) as a (2, 6) gain on the model's raw ``MEASUREMENTS``.
+
+    Drops the sensor filters (25 Hz): what the model's own flutter analysis can close.
+    """
+    from lmi_sof.models.aircraft.model import MEASUREMENTS
+
+    G = np.asarray(G, float)
+    G6 = np.zeros((G.shape[0], len(MEASUREMENTS)))
+    for j, s in enumerate(system.gust.measurement_names):
+        G6[:, MEASUREMENTS.index(s.removesuffix("_meas"))] = G[:, j]
+    return G6
+
+
 def evaluate(model, G, *, sensors: str = "wing_cg_accel_q", flutter: bool = False,
              **options) -> GLAEvaluation:
-    """:func:`lmi_sof.gla.evaluate.evaluate` on the model; ``flutter=True`` adds the flutter
-    speed with the gain, where the model provides ``flutter_speed(G=...)``."""
+    """:func:`lmi_sof.gla.evaluate.evaluate` on the model.
+
+    ``flutter=True`` adds the flutter speed with the gain (``model.flutter_speed(G=...)``, a
+    state-space speed scan at the flight point's Mach and density, the gain closed on the raw
+    sensors: see :func:`gain_on_raw_measurements`) where the model provides it.
+    """
     system = gla_system(model, sensors=sensors)
     vf = None
     if flutter and hasattr(model, "flutter_speed"):
-        try:
-            vf = float(model.flutter_speed(G=G))
-        except TypeError:   # a flutter analysis without closed-loop support
-            vf = None
+        vf = float(model.flutter_speed(G=gain_on_raw_measurements(system, G)))
     return _evaluate(system, G, flutter_speed=vf, **options)
