@@ -1,16 +1,25 @@
-"""Numpy re-check of an SDP answer: is ``(G, P)`` really a certificate of ``J(G) <= bound``?
+"""Is ``(G, P)`` a certificate of ``J(G) <= tr(P W3(G))``? Checked by factorisation.
 
-The SDP solver's word is not taken. For a physical gain ``G^`` and the solver's
-Lyapunov matrix ``P`` (mapped back to physical coordinates) we check
+A solver's word is not taken, and neither is a comparison of two numbers. For a
+physical gain ``G^`` (transformed gain ``G``, ``A_cl = A - B G C``) and a symmetric
+``P`` in the problem's own state coordinates the certificate is the pair of
+inequalities
 
-* ``P`` symmetric positive definite,
-* the closed loop ``A - B G C`` Hurwitz (and well posed when ``Dyu != 0``),
-* the true cost ``J(G)`` from a Lyapunov solve (:func:`lmi_sof.cost.cost`) is not
-  above ``bound = tr(P W3(G))`` by more than ``rtol * bound``.
+* ``P > 0``                                   (Cholesky of ``P``),
+* ``-(A_cl'P + P A_cl + W1(G)) >= -τ s I``     (Cholesky of ``-(A_cl'P + P A_cl + W1) + τ s I``),
 
-``bound`` is recomputed here from ``P`` and ``G`` (not read from the solver): it
-is a valid upper bound whenever ``A_cl'P + P A_cl + W1(G) <= 0``, and the
-Riccati residual ``λ_max`` of that matrix is reported as a diagnostic.
+with the stated relative tolerance ``τ = rtol`` and ``s = ||P||_F ||A_cl||_F +
+||W1||_F``, the size of the terms whose rounding the tolerance absorbs. Both
+factorisations are done after a diagonal scaling ``x = T x~`` (power-of-two balancing
+of ``A_cl``, or the coordinates the solver worked in): a congruence, so definiteness
+is unchanged, while the cancellation in ``A_cl'P + P A_cl + W1`` and the norms in ``s``
+are those of well-scaled data.
+If both hold, ``A_cl`` is Hurwitz and ``P >= P_L(G) - τ s Y`` (``A_cl'Y + Y A_cl = -I``),
+so ``J(G) <= tr(P W3) + τ s tr(Y W3)``; when the second factorisation also succeeds
+*without* the tolerance (``strict``) the bound ``J(G) <= tr(P W3)`` is exact.
+
+The true ``J(G)`` (a Lyapunov solve) is reported beside the bound as a diagnostic
+(``violation``), never as the test.
 """
 
 from __future__ import annotations
@@ -18,16 +27,17 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.linalg import LinAlgError, cholesky, matrix_balance
 
 from ...cost import cost
 from ...errors import NotStabilizingError
 
-__all__ = ["Certificate", "certify", "DEFAULT_RTOL"]
+__all__ = ["Certificate", "certify", "DEFAULT_RTOL", "lyapunov_residual"]
 
-#: Relative tolerance on ``J(G) <= bound``: Lyapunov-solve rounding is ~1e-13
-#: relative, while the strict-LMI margin makes the true gap of a valid answer
-#: larger than ~1e-8 relative; 1e-9 separates the two.
-DEFAULT_RTOL = 1e-9
+#: Relative tolerance ``τ`` of the Lyapunov-inequality factorisation (relative to
+#: ``||P|| ||A_cl|| + ||W1||`` in balanced coordinates): rounding in forming
+#: ``A_cl'P + P A_cl + W1`` is ``~ n eps`` of that, ``1e-10`` leaves a factor ~1e3.
+DEFAULT_RTOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -37,30 +47,36 @@ class Certificate:
     Attributes
     ----------
     ok : bool
-        All checks passed.
+        ``P > 0`` and the Lyapunov inequality hold (with the tolerance).
+    strict : bool
+        The Lyapunov inequality factorises without the tolerance as well.
     J : float
-        True cost of the gain (``inf`` if not stabilising).
+        True cost of the gain (``inf`` if not stabilising), a diagnostic.
     bound : float
         ``tr(P W3(G))``.
     violation : float
-        ``max(0, J - bound) / |bound|`` (``inf`` if the gain does not stabilise).
-    P_min_eig, P_asym : float
-        Smallest eigenvalue of ``P`` and ``||P - P'||_F / ||P||_F``.
+        ``max(0, J - bound) / |bound|`` (diagnostic; ``inf`` if the gain does not stabilise).
+    P_min_eig : float
+        Smallest eigenvalue of ``P`` (balanced coordinates), diagnostic.
     abscissa : float
         Spectral abscissa of the closed loop.
     riccati_residual : float
-        ``λ_max(A_cl'P + P A_cl + W1) / ||W1||`` (should be ``<= 0``).
+        ``λ_max(A_cl'P + P A_cl + W1) / s`` (balanced coordinates; ``<= 0`` for a strict
+        certificate).
+    rtol : float
+        The tolerance ``τ`` used.
     message : str
     """
 
     ok: bool
+    strict: bool
     J: float
     bound: float
     violation: float
     P_min_eig: float
-    P_asym: float
     abscissa: float
     riccati_residual: float
+    rtol: float
     message: str
 
     def as_dict(self) -> dict:
@@ -68,43 +84,86 @@ class Certificate:
         return asdict(self)
 
 
-def certify(problem, G_hat: np.ndarray, P: np.ndarray, *, rtol: float = DEFAULT_RTOL
-            ) -> Certificate:
-    """Re-check ``J(G_hat) <= tr(P W3)`` in numpy (see the module docstring)."""
+def _chol_ok(M: np.ndarray) -> bool:
+    if not np.all(np.isfinite(M)):
+        return False
+    try:
+        cholesky(M, lower=True, check_finite=False)
+    except LinAlgError:
+        return False
+    return True
+
+
+def lyapunov_residual(problem, G: np.ndarray, P: np.ndarray, state_scaling=None):
+    """``(R~, P~, s, W3, A_cl)``: the Lyapunov residual in balanced coordinates.
+
+    ``G`` is the *transformed* gain; ``R~ = T(A_cl'P + P A_cl + W1)T``, ``P~ = T P T``
+    with ``T = diag(state_scaling)``, by default the power-of-two balancing of ``A_cl``.
+    """
+    A, B, C = problem.A, problem.B, problem.C
+    Acl = A - B @ G @ C
+    QGC = problem.Qxu @ G @ C
+    W1 = problem.Qxx - QGC - QGC.T + C.T @ G.T @ problem.Quu @ G @ C
+    BG = B @ G
+    BGS = BG @ problem.Syx
+    W3 = problem.Sxx - BGS - BGS.T + BG @ problem.Syy @ BG.T
+    if state_scaling is not None:
+        t = np.asarray(state_scaling, dtype=float)
+    elif np.all(np.isfinite(Acl)):
+        _, (t, _) = matrix_balance(Acl, permute=False, separate=True)
+    else:
+        t = np.ones(problem.n)
+    At = Acl * t[None, :] / t[:, None]
+    Pt = P * t[:, None] * t[None, :]
+    W1t = W1 * t[:, None] * t[None, :]
+    Rt = At.T @ Pt + Pt @ At + W1t
+    Rt = 0.5 * (Rt + Rt.T)
+    s = float(np.linalg.norm(Pt) * np.linalg.norm(At) + np.linalg.norm(W1t)) or 1.0
+    return Rt, 0.5 * (Pt + Pt.T), s, W3, Acl
+
+
+def certify(problem, G_hat: np.ndarray, P: np.ndarray, *, rtol: float = DEFAULT_RTOL,
+            state_scaling=None) -> Certificate:
+    """Check the certificate ``(G_hat, P)`` by Cholesky factorisations (module docstring).
+
+    ``state_scaling``: the diagonal ``T`` of the congruence (default: power-of-two
+    balancing of ``A_cl``); a solver passes the coordinates it computed ``P`` in, where
+    the cancellation in ``A_cl'P + P A_cl + W1`` is smallest.
+    """
     P = np.asarray(P, dtype=float)
     nrm = max(np.linalg.norm(P), 1e-300)
     asym = float(np.linalg.norm(P - P.T) / nrm)
     Ps = 0.5 * (P + P.T)
-    pmin = float(np.linalg.eigvalsh(Ps)[0]) if np.all(np.isfinite(Ps)) else -np.inf
     try:
         G = problem.transformed_gain(G_hat)
     except NotStabilizingError as exc:
-        return Certificate(False, np.inf, np.nan, np.inf, pmin, asym, np.inf, np.nan,
-                           f"ill-posed loop: {exc}")
-    A, B, C = problem.A, problem.B, problem.C
-    Acl = A - B @ G @ C
-    abscissa = float(np.max(np.linalg.eigvals(Acl).real))
-    QGC = problem.Qxu @ G @ C
-    W1 = problem.Qxx - QGC - QGC.T + C.T @ G.T @ problem.Quu @ G @ C
-    BGS = B @ G @ problem.Syx
-    W3 = problem.Sxx - BGS - BGS.T + B @ G @ problem.Syy @ G.T @ B.T
+        return Certificate(False, False, np.inf, np.nan, np.inf, np.nan, np.inf, np.nan,
+                           rtol, f"ill-posed loop: {exc}")
+    Rt, Pt, s, W3, Acl = lyapunov_residual(problem, G, Ps, state_scaling)
+    finite = bool(np.all(np.isfinite(Rt)) and np.all(np.isfinite(Pt)))
+    abscissa = float(np.max(np.linalg.eigvals(Acl).real)) if np.all(np.isfinite(Acl)) \
+        else np.inf
+    pmin = float(np.linalg.eigvalsh(Pt)[0]) if finite else -np.inf
+    p_ok = finite and _chol_ok(Pt)
+    n = problem.n
+    lyap_ok = finite and _chol_ok(-Rt + rtol * s * np.eye(n))
+    strict = lyap_ok and _chol_ok(-Rt)
+    res = float(np.linalg.eigvalsh(Rt)[-1] / s) if finite else np.nan
     bound = float(np.sum(Ps * W3))
-    R = Acl.T @ Ps + Ps @ Acl + W1
-    res = float(np.linalg.eigvalsh(0.5 * (R + R.T))[-1] / max(np.linalg.norm(W1, 2), 1e-300))
     J = float(cost(problem, G_hat))
+    violation = np.inf if not np.isfinite(J) else max(0.0, J - bound) / max(abs(bound), 1e-300)
     problems = []
-    if not np.isfinite(J):
-        problems.append(f"the gain does not stabilise (abscissa {abscissa:.3g})")
-        violation = np.inf
-    else:
-        violation = max(0.0, J - bound) / max(abs(bound), 1e-300)
-        if violation > rtol:
-            problems.append(f"true J = {J:.10g} exceeds the bound {bound:.10g} "
-                            f"(relative violation {violation:.3g} > {rtol:g})")
-    if not pmin > 0:
-        problems.append(f"P is not positive definite (min eigenvalue {pmin:.3g})")
+    if not p_ok:
+        problems.append(f"P is not positive definite (Cholesky failed; min eigenvalue "
+                        f"{pmin:.3g})")
+    if not lyap_ok:
+        problems.append(f"-(A_cl'P + P A_cl + W1) is not positive semidefinite within "
+                        f"{rtol:g} (relative): Cholesky failed, largest residual eigenvalue "
+                        f"{res:.3g} (relative)")
     if asym > 1e-10:
         problems.append(f"P is not symmetric (relative asymmetry {asym:.3g})")
     ok = not problems
-    msg = "certified" if ok else "; ".join(problems)
-    return Certificate(ok, J, bound, float(violation), pmin, asym, abscissa, res, msg)
+    msg = ("certified" + ("" if strict else f" (within the tolerance {rtol:g})")) if ok \
+        else "; ".join(problems)
+    return Certificate(ok, bool(strict), J, bound, float(violation), pmin, abscissa, res,
+                       float(rtol), msg)

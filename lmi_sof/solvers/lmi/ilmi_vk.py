@@ -1,6 +1,6 @@
 """The plain P–K (V–K) alternation, method ``"ilmi-vk"`` (``notes/ilmi.md`` §3c).
 
-Same phases 0 and 1 as :mod:`lmi_sof.solvers.lmi.ilmi`; then alternate two SDPs:
+Same phases 0 and 1 as ``"ilmi"`` (:mod:`lmi_sof.solvers.lmi.phases`); then alternate two SDPs:
 
 * **P-step** (``G`` fixed): ``min tr(P W3(G))`` s.t. ``A_cl'P + P A_cl + W1(G) <= -εI``,
   ``P >= εI`` — the certified bound of ``G`` (essentially its Lyapunov cost);
@@ -20,10 +20,9 @@ import cvxpy as cp
 import numpy as np
 
 from ...result import SOFResult, Status
-from .. import register
 from .certify import DEFAULT_RTOL
-from .ilmi import Context, finish, make_context, start_run
 from .lmi_blocks import SDP, ScaledData, sym
+from .phases import Context, finish, make_context, start_run
 
 __all__ = ["ilmi_vk"]
 
@@ -81,15 +80,15 @@ class _KStep:
         return self.sd.gain_of(np.asarray(self.theta.value, dtype=float).ravel())
 
 
-@register("ilmi-vk")
-def ilmi_vk(problem, G0=None, *, max_sdp: int = 300, tol: float = 1e-7, patience: int = 3,
-            time_limit: float | None = None, solver: str = "CLARABEL", margin: float = 1e-8,
+def ilmi_vk(problem, G0=None, *, frame=None, max_sdp: int = 300, tol: float = 1e-7,
+            patience: int = 3,
+            solver: str = "CLARABEL", margin: float = 1e-8,
             verbose: bool = False, fallback: bool = True, cao_max_outer: int = 10,
             scaling: bool = True, cert_rtol: float = DEFAULT_RTOL,
             solver_options: dict | None = None) -> SOFResult:
     """Plain P–K alternation after the ``ilmi`` initialisation (see the module docstring).
 
-    Parameters are those of :func:`lmi_sof.solvers.lmi.ilmi.ilmi` (without ``accelerate``);
+    Parameters are those of :func:`lmi_sof.solvers.lmi.hybrid.ilmi_ls`;
     ``max_sdp`` counts both SDPs of an alternation, ``tol``/``patience`` apply to the
     bound after each P-step.
 
@@ -99,7 +98,7 @@ def ilmi_vk(problem, G0=None, *, max_sdp: int = 300, tol: float = 1e-7, patience
         As for ``"ilmi"``; history phases ``vk-P`` (with the certified bound) and ``vk-K``.
     """
     ctx = make_context(problem, "ilmi-vk", max_sdp=max_sdp, tol=tol, patience=patience,
-                       time_limit=time_limit, solver=solver, margin=margin,
+                       frame=frame, solver=solver, margin=margin,
                        cert_rtol=cert_rtol, verbose=verbose, solver_options=solver_options)
     sd, start, done = start_run(ctx, G0, scaling=scaling, fallback=fallback,
                                 cao_max_outer=cao_max_outer)

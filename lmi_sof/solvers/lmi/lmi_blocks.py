@@ -23,6 +23,7 @@ applied to ``(M + M')/2`` because Clarabel and SCS read only one triangle.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import cvxpy as cp
@@ -44,8 +45,10 @@ __all__ = [
 ]
 
 #: Clarabel settings pinned for reproducibility (defaults of clarabel 0.11 except
-#: chordal decomposition, which only costs time on dense Lyapunov LMIs, and a
-#: deterministic single-thread-independent direct solver).
+#: chordal decomposition, which only costs time on dense Lyapunov LMIs). The KKT
+#: systems of these SDPs are dense blocks: the supernodal ``faer`` LDL factorisation
+#: (in the standard clarabel wheel since 0.10) is several times faster than ``qdldl``
+#: on them (phase-2 SDP at n = 40: ~13 s against ~50 s on 2 cores).
 CLARABEL_SETTINGS: dict = {
     "tol_gap_abs": 1e-8,
     "tol_gap_rel": 1e-8,
@@ -59,7 +62,7 @@ CLARABEL_SETTINGS: dict = {
     "max_iter": 200,
     "equilibrate_enable": True,
     "presolve_enable": True,
-    "direct_solve_method": "qdldl",
+    "direct_solve_method": "faer",
     "chordal_decomposition_enable": False,
     "static_regularization_enable": True,
     "dynamic_regularization_enable": True,
@@ -307,7 +310,12 @@ def scale_problem(problem, *, scaling: bool = True, J_lqr: float | None = None,
             f"{lam[0]:.3g}); the Riccati-form LMIs need Quu > 0")
     if scaling:
         t = _balance(pr.A)
-        du = 1.0 / np.sqrt(np.diag(pr.Quu))
+        # unit control weight *relative to the whole weight*: a cost scaled by a constant
+        # gives the same scaled data (the same SDPs), whatever the user's units
+        C1t = pr.C1 * t[None, :]
+        c = float(np.linalg.eigvalsh(np.block([[C1t.T @ C1t, C1t.T @ pr.D12],
+                                               [pr.D12.T @ C1t, pr.Quu]]))[-1])
+        du = np.sqrt(c / np.diag(pr.Quu))
         CT = pr.C * t[None, :]
         dy = np.linalg.norm(CT, axis=1)
         dy[dy == 0] = 1.0
@@ -388,6 +396,9 @@ class SDPOutcome:
     error : str or None
     retry : str or None
         Set on the outcome of a retry (what it was and which answer was kept).
+    warnings : tuple of str
+        Warnings raised inside the solve (cvxpy's "Solution may be inaccurate", ...),
+        caught so that they reach the result as information, not the user's console.
     """
 
     status: str
@@ -397,6 +408,7 @@ class SDPOutcome:
     value: float
     error: str | None = None
     retry: str | None = None
+    warnings: tuple = ()
 
     @property
     def solved(self) -> bool:
@@ -448,17 +460,32 @@ class SDP:
             kw["time_limit_secs"] = max(float(time_left), 1e-3)
         self.nsolve += 1
         t0 = time.perf_counter()
-        try:
-            self.problem.solve(solver=self.solver, verbose=False, **kw)
-        except (cp.error.SolverError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-            return SDPOutcome("solver_error", time.perf_counter() - t0, None, None, np.nan,
-                              f"{type(exc).__name__}: {exc}")
+        # record, never raise or print, the solver's warnings (also under python -W error):
+        # the status and the numpy re-check decide what an answer is worth
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                self.problem.solve(solver=self.solver, verbose=False, **kw)
+            except (cp.error.SolverError, ValueError, ArithmeticError,
+                    np.linalg.LinAlgError) as exc:
+                return SDPOutcome("solver_error", time.perf_counter() - t0, None, None, np.nan,
+                                  f"{type(exc).__name__}: {exc}",
+                                  warnings=tuple(str(w.message) for w in caught))
+            except BaseException as exc:
+                # a Rust panic inside Clarabel (pyo3 PanicException, a BaseException:
+                # "Eigval error" in the PSD cone) is a solver failure, not the user's stop
+                if isinstance(exc, (KeyboardInterrupt, SystemExit, GeneratorExit)):
+                    raise
+                return SDPOutcome("solver_error", time.perf_counter() - t0, None, None, np.nan,
+                                  f"{type(exc).__name__}: {exc}",
+                                  warnings=tuple(str(w.message) for w in caught))
         elapsed = time.perf_counter() - t0
         stats = self.problem.solver_stats
         value = self.problem.value
         return SDPOutcome(str(self.problem.status), elapsed,
                           getattr(stats, "solve_time", None), getattr(stats, "num_iters", None),
-                          float(value) if value is not None and np.isscalar(value) else np.nan)
+                          float(value) if value is not None and np.isscalar(value) else np.nan,
+                          warnings=tuple(str(w.message) for w in caught))
 
 
 # --------------------------------------------------------------------------- LMI builders

@@ -1,4 +1,4 @@
-"""Tests of method "ilmi" (LQR -> S-variable SDP -> convex-concave Riccati steps)."""
+"""Tests of method "ilmi": every iterate the solution of a convex step, with its own certificate."""
 
 from __future__ import annotations
 
@@ -7,24 +7,45 @@ import warnings
 import cvxpy as cp
 import numpy as np
 import pytest
+from scipy.linalg import cholesky
 
 import lmi_sof
-from lmi_sof.bounds import lqr_solution
+from lmi_sof.errors import OptionError
 from lmi_sof.result import Status
-from lmi_sof.solvers.lmi.certify import certify
-from lmi_sof.solvers.lmi.ilmi import RiccatiStep, SVStep
-from lmi_sof.solvers.lmi.lmi_blocks import CLARABEL_SETTINGS, scale_problem
+from lmi_sof.solvers.frame import RunFrame
+from lmi_sof.solvers.lmi import phases
+from lmi_sof.solvers.lmi.ilmi import ilmi
+from lmi_sof.solvers.lmi.riccati_step import RiccatiConvexStep
 
 J_HE1_LQ = 13.31145053
 
-pytestmark = pytest.mark.filterwarnings("ignore:Solution may be inaccurate")
+
+def independent_check(prob, res, tol=1e-10):
+    """The returned certificate satisfies the inequality: numpy only, problem coordinates."""
+    P = res.certificate
+    G = prob.transformed_gain(res.G)
+    Acl = prob.A - prob.B @ G @ prob.C
+    W1 = (prob.Qxx - prob.Qxu @ G @ prob.C - (prob.Qxu @ G @ prob.C).T
+          + prob.C.T @ G.T @ prob.Quu @ G @ prob.C)
+    R = Acl.T @ P + P @ Acl + W1
+    s = np.linalg.norm(P) * np.linalg.norm(Acl) + np.linalg.norm(W1)
+    cholesky(P)  # raises if P is not positive definite
+    cholesky(-(R + R.T) / 2 + tol * s * np.eye(prob.n))
+    Bcl = prob.B1 - prob.B @ G @ prob.D21
+    assert res.bound == pytest.approx(float(np.trace(P @ Bcl @ Bcl.T)), rel=1e-12)
+    assert res.bound >= res.J * (1 - 1e-12)
 
 
-def _unstable_uncontrolled():
-    """(A, B) stabilisable, but y = x1 cannot see the unstable x2: no SOF exists."""
-    A = np.diag([1.0, 1.0])
-    return lmi_sof.SOFProblem.lq(A, np.eye(2), np.array([[1.0, 0.0]]), np.eye(2), np.eye(2),
-                                 np.eye(2), name="no-SOF")
+def check_history(res):
+    h = res.history
+    b = h["bound"].to_numpy(dtype=float)
+    b = b[np.isfinite(b)]
+    assert b.size and np.all(np.diff(b) <= 0.0), "bound history increased"
+    acc = h[h["accepted"].astype(bool) & np.isfinite(h["step_bound"].astype(float))]
+    # every accepted step's certified bound is above the true cost of its gain
+    assert len(acc) and np.all(acc["step_J"] <= acc["step_bound"] * (1 + 1e-12))
+    for col in ("phase", "iteration", "J", "bound", "time", "nlyap", "nsdp"):
+        assert col in h.columns
 
 
 @pytest.fixture(scope="module")
@@ -33,45 +54,25 @@ def he1_lq():
     return prob, lmi_sof.solve(prob, "ilmi")
 
 
-def _check_history(res):
-    h = res.history
-    b = h["bound"].to_numpy(dtype=float)
-    b = b[np.isfinite(b)]
-    assert np.all(np.diff(b) <= 0.0), "bound history increased"
-    # every certified bound is above the true cost of its gain
-    for J, bound in (("step_J", "step_bound"), ("sdp_J", "sdp_bound")):
-        fin = h[np.isfinite(h[bound].astype(float)) & np.isfinite(h[J].astype(float))]
-        assert np.all(fin[J] <= fin[bound] * (1 + 1e-9))
-    for col in ("bound", "J", "sdp_time", "solver_status", "solver_iterations", "time", "phase"):
-        assert col in h.columns
-
-
-def test_he1_lq_optimum_certified(he1_lq):
+def test_he1_lq_reaches_the_optimum_with_certificates(he1_lq):
     prob, res = he1_lq
     assert res.status == Status.CONVERGED, res.message
-    assert abs(res.J - J_HE1_LQ) / J_HE1_LQ < 1e-4
-    assert res.bound >= res.J and (res.bound - res.J) / res.J < 1e-5
-    assert res.info["certificate_violations"] == 0
-    assert abs(lmi_sof.cost(prob, res.G) - res.J) <= 1e-12 * res.J
-    assert res.nsdp == len(res.history[res.history.solver_status != "none"])
-    assert res.info["solver"] == "CLARABEL"
-    assert res.info["solver_settings"]["tol_gap_rel"] == CLARABEL_SETTINGS["tol_gap_rel"]
+    assert res.info["step"] == "riccati"
+    assert abs(res.J - J_HE1_LQ) / J_HE1_LQ < 1e-8
+    assert (res.bound - res.J) / res.J < 1e-6
+    independent_check(prob, res)
+    check_history(res)
+    ric = res.history[res.history.phase == "riccati"]
+    assert ric["accepted"].sum() == res.info["steps"]["plain"] + res.info["steps"]["anderson"]
 
 
-def test_he1_lq_bound_never_increases(he1_lq):
-    _check_history(he1_lq[1])
-
-
-def test_plain_ccp_is_monotone():
-    prob = lmi_sof.models.helicopter("lq")
-    res = lmi_sof.solve(prob, "ilmi", accelerate=False, max_sdp=12)
-    assert res.status == Status.MAX_ITERATIONS
-    _check_history(res)
-    ccp = res.history[res.history.phase == "ccp"]
-    sb = ccp["sdp_bound"].to_numpy(dtype=float)
-    # theory: (P_k, G_k) is feasible for step k+1, so the SDP bound itself is monotone
-    assert np.all(np.diff(sb) <= 1e-9 * sb[0])
-    assert res.J < 14.0
+def test_every_accepted_iterate_is_a_convex_step_solution(he1_lq):
+    _, res = he1_lq
+    h = res.history[res.history.phase == "riccati"]
+    acc = h[h["accepted"].astype(bool)]
+    assert set(acc["kind"]) <= {"plain", "anderson"}
+    # each was the minimiser of its step: Newton decrement at the inner tolerance
+    assert np.all(acc["decrement"] <= 1e-8 * acc["step_bound"])
 
 
 def test_he1_h2_matches_newton():
@@ -79,10 +80,31 @@ def test_he1_h2_matches_newton():
     res = lmi_sof.solve(prob, "ilmi")
     ref = lmi_sof.solve(prob, "newton", G0=res.info["G1"])
     assert res.status == Status.CONVERGED, res.message
-    assert abs(res.J - ref.J) / ref.J < 1e-3
-    assert res.bound >= res.J
-    assert res.info["certificate_violations"] == 0
-    _check_history(res)
+    assert abs(res.J - ref.J) / ref.J < 1e-6
+    independent_check(prob, res)
+    check_history(res)
+
+
+def test_plain_schemes_are_monotone_and_slower():
+    prob = lmi_sof.models.helicopter("lq")
+    fast = lmi_sof.solve(prob, "ilmi", max_steps=40)
+    for opts in ({"accelerate": False}, {"linearise": "certificate"}):
+        plain = lmi_sof.solve(prob, "ilmi", max_steps=40, **opts)
+        assert plain.status == Status.MAX_ITERATIONS
+        check_history(plain)
+        assert plain.J > fast.J
+
+
+def test_sdp_path_is_the_plain_ccp():
+    prob = lmi_sof.models.helicopter("lq")
+    res = lmi_sof.solve(prob, "ilmi", step="sdp", max_sdp=10)
+    assert res.status == Status.MAX_ITERATIONS
+    assert res.info["step"] == "sdp" and res.info["step_reason"] == "requested"
+    check_history(res)
+    sb = res.history.loc[res.history.phase == "ccp", "step_bound"].to_numpy(dtype=float)
+    # (P_k, G_k) is feasible for step k+1: the SDP bound itself is monotone
+    assert np.all(np.diff(sb) <= 1e-9 * sb[0])
+    independent_check(prob, res)
 
 
 @pytest.mark.parametrize("spec", [(4, 1, 2, 0), (7, 2, 2, 4), (10, 2, 3, 7)])
@@ -92,20 +114,8 @@ def test_random_plants_match_newton(spec):
     res = lmi_sof.solve(prob, "ilmi")
     ref = lmi_sof.solve(prob, "newton", G0=res.info["G1"])
     assert res.status == Status.CONVERGED, res.message
-    assert abs(res.J - ref.J) / ref.J < 1e-3
-    assert res.info["certificate_violations"] == 0
-
-
-@pytest.mark.slow
-def test_ten_random_plants_match_newton():
-    specs = [(4, 1, 2), (5, 2, 2), (6, 2, 2), (6, 2, 3), (7, 2, 2), (8, 2, 3), (9, 3, 3),
-             (10, 2, 3), (11, 3, 4), (12, 3, 3)]
-    for seed, (n, m, p) in enumerate(specs):
-        prob = lmi_sof.models.random_problem(n, m, p, seed=seed)
-        res = lmi_sof.solve(prob, "ilmi")
-        ref = lmi_sof.solve(prob, "newton", G0=res.info["G1"])
-        assert res.info["certificate_violations"] == 0
-        assert res.status == Status.CONVERGED and abs(res.J - ref.J) / ref.J < 1e-3, prob.name
+    assert abs(res.J - ref.J) / ref.J < 1e-6
+    independent_check(prob, res)
 
 
 def test_structure_mask_is_kept():
@@ -116,196 +126,125 @@ def test_structure_mask_is_kept():
     assert res.status == Status.CONVERGED, res.message
     assert np.all(res.G[~mask] == 0.0)
     ref = lmi_sof.solve(pm, "newton", G0=res.info["G1"])
-    assert abs(res.J - ref.J) / ref.J < 1e-3
+    assert abs(res.J - ref.J) / ref.J < 1e-6
+    independent_check(pm, res)
 
 
 def test_dyu_change_of_variable():
     base = lmi_sof.models.helicopter("lq")
-    Dyu = np.array([[0.05, -0.02]])
     prob = lmi_sof.SOFProblem(A=base.A, B=base.B, C=base.C, B1=base.B1, C1=base.C1,
-                              D11=base.D11, D12=base.D12, D21=base.D21, Dyu=Dyu,
-                              mask=None, setting="lq")
+                              D11=base.D11, D12=base.D12, D21=base.D21,
+                              Dyu=np.array([[0.05, -0.02]]), mask=None, setting="lq")
     res = lmi_sof.solve(prob, "ilmi")
     ref = lmi_sof.solve(prob, "newton", G0=res.info["G1"])
     assert res.status == Status.CONVERGED, res.message
-    assert abs(res.J - ref.J) / ref.J < 1e-3
-    masked = prob.with_mask(np.array([[True], [False]]))
-    out = lmi_sof.solve(masked, "ilmi")
-    assert out.status == Status.UNSUPPORTED and "Dyu" in out.message
+    assert abs(res.J - ref.J) / ref.J < 1e-6
+    independent_check(prob, res)
 
 
-def test_start_from_G0():
-    prob = lmi_sof.models.helicopter("lq")
-    G0 = np.array([[1.6], [-6.5]])
-    res = lmi_sof.solve(prob, "ilmi", G0=G0)
-    assert res.status == Status.CONVERGED
-    assert res.info["phase1"] == "G0"
-    assert abs(res.J - J_HE1_LQ) / J_HE1_LQ < 1e-4
-    bad = lmi_sof.solve(prob, "ilmi", G0=np.zeros((2, 1)))
-    assert bad.status == Status.NOT_STABILIZING
-
-
-def test_sdps_are_dpp_and_symmetric():
-    prob = lmi_sof.models.helicopter("h2")
-    lqr = lqr_solution(prob)
-    sd = scale_problem(prob, J_lqr=lqr.J, X_lqr=lqr.X)
-    rng = np.random.default_rng(0)
-    for mode in ("ccp", "cao"):
-        step = RiccatiStep(sd, margin=1e-8, solver="CLARABEL", settings=CLARABEL_SETTINGS,
-                           mode=mode)
-        assert step.sdp.problem.is_dpp()
-        # blocks symmetric by construction: any values give a symmetric LMI matrix
-        # (Clarabel reads one triangle only, so an asymmetric block would be silently cut)
-        step.set_point(lqr.X * 1.1, alpha=0.3)
-        R = rng.standard_normal((sd.n, sd.n))
-        step.P.value = R + R.T
-        step.theta.value = rng.standard_normal(sd.k)
-        for con in step.sdp.problem.constraints:
-            if isinstance(con, cp.constraints.PSD):
-                V = con.args[0].value
-                assert np.abs(V - V.T).max() <= 1e-12 * max(1.0, np.abs(V).max())
-    sv = SVStep(sd, margin=1e-8, solver="CLARABEL", settings=CLARABEL_SETTINGS)
-    assert sv.sdp.problem.is_dpp()
-    # HE1 (h2) is badly scaled (J* ~ 9e-3): the scaled LQR cost is 1
-    assert sd.J_scale == pytest.approx(lqr.J)
-
-
-def test_certificate_detects_violation():
-    prob = lmi_sof.models.helicopter("lq")
-    G = np.array([[1.6], [-6.5]])
-    model = lmi_sof.CostModel(prob)
-    P = model.point(G).P
-    assert certify(prob, G, P * 1.001).ok
-    bad = certify(prob, G, P * 0.99)
-    assert not bad.ok and bad.violation == pytest.approx(0.01 / 0.99, rel=1e-6)
-
-
-def test_non_stabilisable_plant():
-    A = np.diag([1.0, -1.0])
-    prob = lmi_sof.SOFProblem.lq(A, np.array([[0.0], [1.0]]), np.eye(2), np.eye(2), np.eye(1),
-                                 np.eye(2))
-    res = lmi_sof.solve(prob, "ilmi")
-    assert res.status == Status.NO_STABILIZING_GAIN
-    assert "phase 0" in res.message and not np.isfinite(res.J)
-
-
-def test_phase1_infeasible_without_fallback():
-    res = lmi_sof.solve(_unstable_uncontrolled(), "ilmi", fallback=False)
-    assert res.status == Status.INFEASIBLE
-    assert "S-variable" in res.message
-
-
-def test_phase1_both_fail():
-    res = lmi_sof.solve(_unstable_uncontrolled(), "ilmi", cao_max_outer=2)
-    assert res.status == Status.NO_STABILIZING_GAIN
-    assert "Cao" in res.message and "not a proof" in res.message
-
-
-def test_solver_error_is_a_status(monkeypatch):
-    prob = lmi_sof.models.helicopter("lq")
-
-    def boom(self, *args, **kwargs):
-        raise cp.error.SolverError("injected failure")
-
-    monkeypatch.setattr(cp.Problem, "solve", boom)
-    res = lmi_sof.solve(prob, "ilmi", cao_max_outer=1)
-    assert res.status == Status.SOLVER_ERROR
-    assert "solver" in res.message
-
-
-def test_solver_iteration_cap_is_a_status():
-    res = lmi_sof.solve(lmi_sof.models.helicopter("lq"), "ilmi", cao_max_outer=1,
-                        solver_options={"max_iter": 2})
-    assert res.status == Status.SOLVER_ERROR
-
-
-def test_time_limit():
-    prob = lmi_sof.models.random_problem(10, 2, 3, seed=7)
-    res = lmi_sof.solve(prob, "ilmi", time_limit=0.01)
-    assert res.status == Status.TIME_LIMIT
-
-
-def test_sdp_cap():
-    res = lmi_sof.solve(lmi_sof.models.helicopter("lq"), "ilmi", max_sdp=3)
-    assert res.status == Status.MAX_ITERATIONS and res.nsdp == 3
-
-
-def test_scs_is_flagged_uncertified():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        res = lmi_sof.solve(lmi_sof.models.helicopter("lq"), "ilmi", solver="SCS", max_sdp=3,
-                            solver_options={"max_iters": 5000})
-    assert res.status == Status.UNCERTIFIED
-    assert "SCS" in res.message and "not certified" in res.message
-    assert res.info["solver_settings"]["max_iters"] == 5000
-
-
-def test_bad_options_raise():
-    prob = lmi_sof.models.helicopter("lq")
-    with pytest.raises(ValueError):
-        lmi_sof.solve(prob, "ilmi", solver="MOSEK")
-    with pytest.raises(TypeError):
-        lmi_sof.solve(prob, "ilmi", no_such_option=1)
-
-
-def test_noise_in_measurement_uses_tangent_bound():
-    """D21 != 0 (B_cl depends on G): objective tr Z with the tangent block [[Z, .], [., 2X - P]]."""
+def test_noise_in_measurement_falls_back_to_sdp_with_reason():
     base = lmi_sof.models.helicopter("lq")
     prob = lmi_sof.SOFProblem(A=base.A, B=base.B, C=base.C, B1=base.B1, C1=base.C1,
                               D11=base.D11, D12=base.D12, D21=np.array([[0.3, 0, 0, 0.2]]),
                               Dyu=None, mask=None, setting="stochastic", feedthrough="ignore")
+    res = lmi_sof.solve(prob, "ilmi", step="riccati", max_sdp=6)
+    assert res.info["step"] == "sdp" and "D21" in res.info["step_reason"]
+    assert "D21" in res.info["step_fallback"]
+    check_history(res)
+
+
+def test_start_from_G0_and_bad_G0():
+    prob = lmi_sof.models.helicopter("lq")
+    res = lmi_sof.solve(prob, "ilmi", G0=np.array([[1.6], [-6.5]]))
+    assert res.status == Status.CONVERGED and res.info["phase1"] == "G0"
+    assert res.nsdp == 0
+    assert abs(res.J - J_HE1_LQ) / J_HE1_LQ < 1e-8
+    bad = lmi_sof.solve(prob, "ilmi", G0=np.zeros((2, 1)))
+    assert bad.status == Status.NOT_STABILIZING
+
+
+def test_large_plant_start_without_sdp(monkeypatch):
+    monkeypatch.setattr(phases, "SDP_PHASE1_MAX_N", 3)
+    stable = lmi_sof.models.helicopter("lq").shifted(1.0)
+    res = lmi_sof.solve(stable, "ilmi")
+    assert res.info["phase1"] == "zero" and res.nsdp == 0
+    assert res.status == Status.CONVERGED
+    unstable = lmi_sof.models.helicopter("lq")
+    res = lmi_sof.solve(unstable, "ilmi")
+    assert res.info["phase1"] == "continuation" and res.nsdp == 0
+    assert abs(res.J - J_HE1_LQ) / J_HE1_LQ < 1e-8
+
+
+def test_no_stabilising_state_feedback():
+    A = np.diag([1.0, -1.0])
+    prob = lmi_sof.SOFProblem.lq(A, np.array([[0.0], [1.0]]), np.eye(2), np.eye(2), np.eye(1),
+                                 np.eye(2))
     res = lmi_sof.solve(prob, "ilmi")
-    ref = lmi_sof.solve(prob, "newton", G0=res.info["G1"])
+    assert res.status == Status.NO_STABILIZING_GAIN and "phase 0" in res.message
+    assert res.certificate is None
+
+
+def test_bad_options_raise():
+    prob = lmi_sof.models.helicopter("lq")
+    for bad in ({"step": "newton"}, {"linearise": "x"}, {"max_steps": 0}, {"nope": 1}):
+        with pytest.raises(OptionError):
+            lmi_sof.solve(prob, "ilmi", **bad)
+
+
+class _CountingFrame(RunFrame):
+    """A frame whose clock is the number of step evaluations (machine-independent)."""
+
+    ticks = 0
+
+    def elapsed(self) -> float:
+        return float(type(self).ticks)
+
+
+def test_time_limit_is_checked_inside_steps(monkeypatch):
+    orig = RiccatiConvexStep.evaluate
+
+    def counted(self, *a, **k):
+        _CountingFrame.ticks += 1
+        return orig(self, *a, **k)
+
+    monkeypatch.setattr(RiccatiConvexStep, "evaluate", counted)
+    prob = lmi_sof.models.helicopter("lq")
+    _CountingFrame.ticks = 0
+    limit = 30.0
+    frame = _CountingFrame(prob, method="ilmi", time_limit=limit)
+    opts = {k: v for k, v in lmi_sof.method_info("ilmi").defaults.items() if k != "time_limit"}
+    res = ilmi(prob, frame=frame, **opts)
+    assert res.status == Status.TIME_LIMIT
+    assert _CountingFrame.ticks <= 1.1 * limit + 1
+    assert res.bound >= res.J and res.certificate is not None
+
+
+def test_solver_warnings_are_information_not_errors(monkeypatch):
+    orig = cp.Problem.solve
+
+    def noisy(self, *a, **k):
+        warnings.warn("Solution may be inaccurate. Try another solver.", UserWarning,
+                      stacklevel=1)
+        return orig(self, *a, **k)
+
+    monkeypatch.setattr(cp.Problem, "solve", noisy)
+    prob = lmi_sof.models.helicopter("lq")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = lmi_sof.solve(prob, "ilmi")
+        sdp = lmi_sof.solve(prob, "ilmi", step="sdp", max_sdp=4)
     assert res.status == Status.CONVERGED, res.message
-    assert abs(res.J - ref.J) / ref.J < 1e-3
-    assert res.info["certificate_violations"] == 0
-    plain = lmi_sof.solve(prob, "ilmi", accelerate=False, max_sdp=8)
-    _check_history(plain)
-    sb = plain.history.loc[plain.history.phase == "ccp", "sdp_bound"].to_numpy(dtype=float)
-    assert np.all(np.diff(sb) <= 1e-9 * sb[0])
+    assert res.info["solver_warnings"]["count"] >= 1
+    assert "inaccurate" in res.info["solver_warnings"]["messages"][0]
+    assert sdp.status == Status.MAX_ITERATIONS and sdp.info["solver_warnings"]["count"] == 4
 
 
-@pytest.mark.parametrize("name, J_newton", [("REA3", 146.10277608578113),
-                                            ("AC7", 0.0027997606639385843)])
-def test_compleib_clarabel_failures_recovered(name, J_newton):
-    """REA3 / AC7: Clarabel breaks down (NumericalError) on the S-variable SDP; one retry
-    with more static regularisation solves it, and phase 2 reaches Newton's optimum."""
-    res = lmi_sof.solve(lmi_sof.models.compleib(name), "ilmi", time_limit=30)
-    assert res.status == Status.CONVERGED, res.message
-    assert (res.J - J_newton) / J_newton < 1e-3
-    assert res.info["certificate_violations"] == 0
-    assert res.bound >= res.J * (1 - 1e-9)
-    _check_history(res)
-    assert res.nsdp == len(res.history[res.history.solver_status != "none"])
-
-
-def test_dlr1_zero_lqr_cost_noise_floor():
-    """DLR1: J_lqr ~ 1e-16 (the control cancels z); the noise scaling is floored instead of
-    blowing B1 up to ~1e7, so phase 1 succeeds. Near the optimum Clarabel keeps failing
-    (retries and re-linearisations included): the honest status is solver_error (or
-    stalled), never converged ~0.25 % above Newton's J = 0.22148."""
-    res = lmi_sof.solve(lmi_sof.models.compleib("DLR1"), "ilmi", time_limit=30)
-    assert res.info["scaling"]["noise_scaling_floor"]
-    assert res.info["phase1"] == "sv"
-    J_newton = 0.2214810042543215
-    if res.status == Status.CONVERGED:
-        assert (res.J - J_newton) / J_newton < 1e-4
-    else:
-        assert res.status in (Status.SOLVER_ERROR, Status.STALLED), res.message
-    assert res.J < J_newton * 1.01
-    assert res.info.get("sdp_retries", 0) > 0
-    assert res.info["certificate_violations"] == 0
-    _check_history(res)
-
-
-def test_he2_margin_reduction_reaches_newton():
-    """HE2: the relative Riccati margin shifted the fixed point of phase 2 (0.55 % above the
-    optimum); reducing it at a non-stationary stall reaches Newton's J (certified)."""
-    res = lmi_sof.solve(lmi_sof.models.compleib("HE2"), "ilmi", time_limit=30)
-    J_newton = 11.794624444891948
-    assert res.status in (Status.CONVERGED, Status.STALLED), res.message
-    assert (res.J - J_newton) / J_newton < 1e-3
-    assert res.info["margin_reductions"]
-    assert res.info["certificate_violations"] == 0
-    assert res.bound >= res.J * (1 - 1e-9)
-    _check_history(res)
+def test_cost_scaling_invariance():
+    prob = lmi_sof.models.helicopter("lq")
+    small = lmi_sof.SOFProblem.lq(prob.A, prob.B, prob.C, 1e-6 * prob.meta["Q"],
+                                  1e-6 * prob.meta["R"], prob.meta["X0"])
+    a = lmi_sof.solve(prob, "ilmi")
+    b = lmi_sof.solve(small, "ilmi")
+    assert b.status == Status.CONVERGED
+    assert np.allclose(a.G, b.G, rtol=1e-5, atol=1e-8)
+    assert b.J == pytest.approx(1e-6 * a.J, rel=1e-8)

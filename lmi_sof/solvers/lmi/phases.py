@@ -1,0 +1,697 @@
+"""Run state and the phases every iterative-LMI method shares (phase 0, phase 1, result).
+
+* **Phase 0**: LQR/H2 state feedback from the Riccati equation
+  (:func:`lmi_sof.bounds.lqr_solution`): ``K_lqr``, ``X_lqr`` and the lower bound ``J_lqr``.
+* **Phase 1**: a certified stabilising static gain. A given ``G0`` is certified by its
+  Lyapunov matrix; otherwise one S-variable SDP (Peaucelle–Arzelier type) with
+  ``K_ref = K_lqr`` fixed, ``G1 = S^-1 L``; if it fails, the same SDP on a
+  ``Q = I, R = I`` surrogate, then the Cao–Lam–Sun α-ILMI from ``X_lqr`` (bisection on
+  α). For an open-loop stable plant of more than :data:`SDP_PHASE1_MAX_N` states the
+  gain ``G = 0`` (stabilising) is the start: phase-1 SDPs in ``n(n+1)/2`` variables
+  are out of reach there (hours at n = 127), and the convex steps of phase 2 only
+  need a stabilising gain.
+* :class:`Context` holds options, counters, the history and the best certified point;
+  every SDP answer goes through :meth:`Context.check` (numpy re-check by Cholesky,
+  :mod:`lmi_sof.solvers.lmi.certify`).
+* :func:`finish` builds the :class:`~lmi_sof.result.SOFResult` (``bound``,
+  ``certificate`` = ``P`` in the problem's own coordinates).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
+
+from ...bounds import lqr_solution
+from ...cost import CostModel, cost
+from ...errors import OptionError, ShapeError
+from ...result import SOFResult, Status
+from ..frame import COMMON_COLUMNS
+from .certify import Certificate, certify
+from .lmi_blocks import (
+    CLARABEL_RETRY_SETTINGS,
+    SDP,
+    ScaledData,
+    SDPOutcome,
+    scale_problem,
+    solver_settings,
+)
+from .sdp_step import ConvexConcaveSDP, SVStep
+
+__all__ = ["Context", "Iterate", "Start", "initialise", "start_run", "finish", "make_context",
+           "prepare", "predicted_decrease", "STATIONARITY_TOL", "SDP_PHASE1_MAX_N"]
+
+#: Above this many states an open-loop stable plant starts phase 2 from ``G = 0``
+#: instead of running the phase-1 SDP (see the module docstring).
+SDP_PHASE1_MAX_N = 40
+
+#: A solver answer whose Lyapunov inequality fails by at most this much (relative, as in
+#: :func:`~lmi_sof.solvers.lmi.certify.certify`) is repaired: ``P + c Y`` with
+#: ``A_cl'Y + Y A_cl = -I`` and ``c`` twice the violation (the repair is recorded).
+REPAIR_MAX = 1e-5
+
+
+#: A run whose bound stopped decreasing is reported ``converged`` only if the limit
+#: is (nearly) a local minimum of the true cost: the Hessian is positive definite and
+#: a Newton step would lower ``J`` by at most ``STATIONARITY_TOL`` (relative,
+#: ``g'H^-1 g / 2J``); otherwise ``stalled``.
+STATIONARITY_TOL = 1e-5
+
+#: Phase 2 stops with ``solver_error`` after this many failed SDP steps in a row
+#: (each failure restarts from the best certified point, see :func:`_phase2`).
+MAX_PHASE2_FAILURES = 3
+
+#: After the ``j``-th consecutive phase-2 failure the linearisation point is the
+#: Lyapunov matrix of the best gain inflated by ``δ = 10 margin RELINEARISE_FACTOR^j``.
+RELINEARISE_FACTOR = 100.0
+
+#: When the accelerated phase 2 stalls at a non-stationary point, the Riccati margin
+#: is divided by MARGIN_REDUCTION, at most MAX_MARGIN_REDUCTIONS times.
+MARGIN_REDUCTION = 10.0
+MAX_MARGIN_REDUCTIONS = 3
+
+
+def predicted_decrease(problem, G_hat: np.ndarray) -> float:
+    """Relative decrease ``g'H^-1 g / (2J)`` a Newton step on the true cost would give.
+
+    ``inf`` if the Hessian is not positive definite (and the gradient is nonzero).
+    """
+    model = CostModel(problem)
+    pt = model.point(G_hat)
+    jac = model.grad(pt)
+    H = model.hess(pt)
+    lam = np.linalg.eigvalsh(0.5 * (H + H.T)) if H.size else np.zeros(0)
+    if lam.size and lam[0] > 0:
+        return float(jac @ np.linalg.solve(H, jac)) / (2.0 * max(abs(pt.J), 1e-300))
+    return np.inf if np.linalg.norm(jac) > 0 else 0.0
+
+
+# --------------------------------------------------------------------------- run state
+@dataclass
+class Iterate:
+    """A certified point: scaled gain/Lyapunov matrix and their physical meaning."""
+
+    Gs: np.ndarray
+    Ps: np.ndarray
+    G_hat: np.ndarray
+    bound: float
+    J: float
+    cert: Certificate | None = None
+    #: the certificate ``P`` in the problem's own state coordinates
+    P_phys: np.ndarray | None = None
+
+
+@dataclass
+class Context:
+    """Options, counters and the history of one run (shared by ``ilmi`` and ``ilmi-vk``)."""
+
+    problem: object
+    method: str
+    max_sdp: int
+    tol: float
+    patience: int
+    time_limit: float | None
+    solver: str
+    settings: dict
+    margin: float
+    cert_rtol: float
+    verbose: bool
+    #: the run frame of :func:`lmi_sof.solve` (clock, budget, history, result)
+    frame: object = None
+    history: list = field(default_factory=list)
+    nsdp: int = 0
+    n_violations: int = 0
+    max_violation: float = 0.0
+    max_violation_any: float = 0.0
+    best: Iterate | None = None
+    info: dict = field(default_factory=dict)
+    #: the user's ``solver_options`` (a retry never overrides them)
+    user_options: dict = field(default_factory=dict)
+    #: phase-2 margin reductions so far (the Riccati margin is ``margin / 10^level``)
+    margin_level: int = 0
+
+    @property
+    def certified_solver(self) -> bool:
+        """Only Clarabel answers count as certificates (SCS is flagged uncertified)."""
+        return self.solver == "CLARABEL"
+
+    def elapsed(self) -> float:
+        """Seconds since the start of the run."""
+        return self.frame.elapsed()
+
+    def time_left(self) -> float | None:
+        """Remaining time budget (``None``: unlimited)."""
+        return self.frame.remaining()
+
+    def out_of_time(self) -> bool:
+        """Whether the time budget is used up."""
+        return self.frame.expired()
+
+    def out_of_sdps(self) -> bool:
+        """Whether the SDP cap is reached."""
+        return self.nsdp >= self.max_sdp
+
+    def run_sdp(self, sdp: SDP, *, phase: str | None = None,
+                retry_on: tuple[str, ...] | None = None) -> SDPOutcome:
+        """Solve one SDP and count it; retry a failure once with :data:`CLARABEL_RETRY_SETTINGS`.
+
+        ``phase``: history label; with it, a Clarabel answer that is not ``optimal``
+        (or, with ``retry_on``, whose status is in ``retry_on``) is recorded as a
+        failed attempt and the SDP re-solved once with more regularisation (a second
+        counted SDP). Of the two answers the better one (:attr:`SDPOutcome.rank`) is
+        kept; its ``retry`` field says what happened.
+        """
+        out = sdp.solve(time_left=self.time_left())
+        self.nsdp += 1
+        self.note_warnings(out)
+        want = out.status != "optimal" if retry_on is None else out.status in retry_on
+        if (phase is None or not want or not self.certified_solver or self.out_of_time()
+                or self.out_of_sdps()):
+            return out
+        saved = ({v: v.value for v in sdp.problem.variables()} if out.solved else None)
+        self.record(phase=phase, out=out, cert=None, accepted=False,
+                    retry="failed; retried with more regularisation")
+        self.info["sdp_retries"] = self.info.get("sdp_retries", 0) + 1
+        retry = {k: v for k, v in CLARABEL_RETRY_SETTINGS.items() if k not in self.user_options}
+        out2 = sdp.solve(time_left=self.time_left(), overrides=retry)
+        self.nsdp += 1
+        self.note_warnings(out2)
+        if out2.rank >= out.rank:
+            if out2.solved:
+                self.info["sdp_retries_solved"] = self.info.get("sdp_retries_solved", 0) + 1
+            return replace(out2, retry=f"retry ({out.status} -> {out2.status})")
+        for v, val in (saved or {}).items():  # the first answer was better: restore it
+            v.value = val
+        return replace(out, retry=f"retry worse ({out2.status}); first answer kept")
+
+    def note_warnings(self, out: SDPOutcome) -> None:
+        """Keep the solver's warnings as information (count and distinct messages)."""
+        if out.warnings:
+            w = self.info.setdefault("solver_warnings", {"count": 0, "messages": []})
+            w["count"] += len(out.warnings)
+            for msg in out.warnings:
+                if msg not in w["messages"] and len(w["messages"]) < 10:
+                    w["messages"].append(msg)
+
+    def record(self, *, phase: str, out: SDPOutcome | None, cert: Certificate | None,
+               accepted: bool, **extra) -> None:
+        """Append one history row (``bound``/``J`` are those of the best certified point)."""
+        best = self.best
+        row = {
+            "phase": phase,
+            "nsdp": self.nsdp,
+            "bound": best.bound if best is not None else np.nan,
+            "J": best.J if best is not None else np.inf,
+            "sdp_bound": cert.bound if cert is not None else np.nan,
+            "sdp_J": cert.J if cert is not None else np.nan,
+            "step_bound": cert.bound if cert is not None else np.nan,
+            "step_J": cert.J if cert is not None else np.nan,
+            "violation": cert.violation if cert is not None else np.nan,
+            "accepted": accepted,
+            "sdp_time": out.time if out is not None else 0.0,
+            "solver_time": out.solve_time if out is not None else None,
+            "solver_status": out.status if out is not None else "none",
+            "solver_iterations": out.iterations if out is not None else 0,
+            "time": self.elapsed(),
+            "retry": out.retry if out is not None else None,
+            "margin_level": self.margin_level,
+        }
+        row.update(extra)
+        self.history.append(row)
+        if self.verbose:
+            print(f"[{self.method}] {phase:>7s} sdp {self.nsdp:4d}  bound {row['bound']:.10g}  "
+                  f"J {row['J']:.10g}  cand {row['sdp_bound']:.6g}  {row['solver_status']}  "
+                  f"{row['sdp_time']:.3f}s")
+
+    def check(self, sd: ScaledData, Gs: np.ndarray, Ps: np.ndarray, *,
+              claimed: bool = True) -> Certificate:
+        """Numpy certificate of a scaled answer; counted as a violation when ``claimed``.
+
+        ``claimed=False``: the solver flagged the answer inaccurate, so it never
+        claimed to be a certificate; a failed check only rejects it.
+        """
+        cert = certify(self.problem, sd.physical(Gs), sd.P_physical(Ps), rtol=self.cert_rtol,
+                       state_scaling=sd.t)
+        if np.isfinite(cert.violation):
+            self.max_violation_any = max(self.max_violation_any, cert.violation)
+        if not cert.ok and claimed:
+            v = cert.violation if np.isfinite(cert.violation) else np.inf
+            self.n_violations += 1
+            self.max_violation = max(self.max_violation, v)
+        return cert
+
+    def repair(self, sd: ScaledData, Gs: np.ndarray, Ps: np.ndarray, *,
+               claimed: bool = True) -> tuple[np.ndarray, Certificate]:
+        """Check a solver answer; a Lyapunov inequality violated by ``<= REPAIR_MAX`` is repaired.
+
+        An interior-point answer satisfies its LMI only to the solver's feasibility
+        tolerance; ``P + c Y`` (``A_cl'Y + Y A_cl = -I`` in scaled coordinates, ``c`` twice
+        the largest residual eigenvalue) is a certificate of the same gain, with a bound
+        larger by ``c tr(Y W3)``. Returns ``(P_scaled, certificate)``.
+        """
+        cert = certify(self.problem, sd.physical(Gs), sd.P_physical(Ps), rtol=self.cert_rtol,
+                       state_scaling=sd.t)
+        if cert.ok and cert.strict:
+            return Ps, cert
+        Acl, W1, _ = sd.closed_loop(Gs)
+        R = Acl.T @ Ps + Ps @ Acl + W1
+        lmax = float(np.linalg.eigvalsh(0.5 * (R + R.T))[-1])
+        scale = np.linalg.norm(Ps) * np.linalg.norm(Acl) + np.linalg.norm(W1)
+        if (np.isfinite(lmax) and lmax <= REPAIR_MAX * scale
+                and np.max(np.linalg.eigvals(Acl).real) < 0):
+            Y = solve_continuous_lyapunov(Acl.T, -np.eye(sd.n))
+            c = 2.0 * max(lmax, 0.0) + 1e-13 * scale
+            P2 = Ps + c * 0.5 * (Y + Y.T)
+            cert2 = certify(self.problem, sd.physical(Gs), sd.P_physical(P2),
+                            rtol=self.cert_rtol, state_scaling=sd.t)
+            if cert2.ok:
+                self.info["repairs"] = self.info.get("repairs", 0) + 1
+                self.info["max_repair"] = max(self.info.get("max_repair", 0.0), lmax / scale)
+                return P2, cert2
+        return Ps, self.check(sd, Gs, Ps, claimed=claimed)
+
+    def acceptable(self, cert: Certificate) -> bool:
+        """A certified answer (Clarabel), or at least a stabilising one (SCS, uncertified)."""
+        if self.certified_solver:
+            return cert.ok
+        return bool(np.isfinite(cert.J) and cert.P_min_eig > 0)
+
+    def offer(self, sd: ScaledData, Gs: np.ndarray, Ps: np.ndarray, cert: Certificate) -> bool:
+        """Make ``(Gs, Ps)`` the best point if its bound is lower; return whether it was."""
+        if self.best is None or cert.bound <= self.best.bound:
+            self.best = Iterate(Gs=Gs, Ps=Ps, G_hat=sd.physical(Gs), bound=cert.bound,
+                                J=cert.J, cert=cert, P_phys=sd.P_physical(Ps))
+            return True
+        return False
+
+    def converged(self, phase: str) -> bool:
+        """Relative bound decrease over the last ``patience`` steps of ``phase`` below ``tol``."""
+        # only completed steps count (not failed attempts, retries or restarts)
+        b = [h["bound"] for h in self.history
+             if h["phase"] == phase and h.get("step") is not None
+             and h.get("margin_level", 0) == self.margin_level]
+        if len(b) <= self.patience:
+            return False
+        old, new = b[-1 - self.patience], b[-1]
+        return bool(old - new <= self.tol * abs(new))
+
+
+# --------------------------------------------------------------------------- phase 0/1
+@dataclass
+class Start:
+    """Outcome of the initialisation: a certified point or the reason why there is none."""
+
+    X: np.ndarray | None
+    status: Status | None
+    message: str
+    phase1: str
+
+
+def _cao(ctx: Context, sd: ScaledData, X0: np.ndarray, *, max_outer: int,
+         bisect_tol: float = 1e-3, real: ScaledData | None = None) -> Start:
+    """Cao–Lam–Sun α-ILMI in LQ form from ``X0`` (bisection on α, trace step at the best α).
+
+    ``real``: ``sd`` is the stabilisation surrogate of ``real``; a gain found is then
+    certified for the real problem by its Lyapunov matrix.
+    """
+    label = "cao" if real is None else "cao-surr"
+    step = ConvexConcaveSDP(sd, margin=ctx.margin, solver=ctx.solver, settings=ctx.settings,
+                       mode="cao")
+    ctx.info["cao_alpha"] = []
+    X = X0
+    abscissa = float(np.max(np.linalg.eigvals(sd.A).real))
+
+    def trial(alpha: float):
+        step.set_point(X, alpha)
+        out = ctx.run_sdp(step.sdp, phase=label,
+                          retry_on=("solver_error", "optimal_inaccurate", "infeasible_inaccurate"))
+        if not out.solved:
+            ctx.record(phase=label, out=out, cert=None, accepted=False, alpha=alpha)
+            return out, None, None, None
+        Gs, Ps = step.solution()
+        cert = None
+        if alpha <= 0 and real is None:
+            Ps, cert = ctx.repair(sd, Gs, Ps)
+        accepted = cert is not None and ctx.acceptable(cert)
+        if accepted:
+            ctx.offer(sd, Gs, Ps, cert)
+        ctx.record(phase=label, out=out, cert=cert, accepted=accepted, alpha=alpha)
+        return out, Gs, Ps, cert
+
+    for outer in range(max_outer):
+        # α = 0 feasible  <=>  a stabilising G with a Riccati certificate at this X
+        if ctx.out_of_time() or ctx.out_of_sdps():
+            break
+        out, Gs, Ps, cert = trial(0.0)
+        if real is not None and Gs is not None:
+            st = _start_from_gain(ctx, real, Gs, "cao-surrogate", "the surrogate α-ILMI gain")
+            if st.status is None:
+                st.message = f"Cao α-ILMI on the surrogate: stabilising after {outer + 1} outer " \
+                             "iteration(s)"
+                return st
+        if Gs is not None and cert is not None and ctx.acceptable(cert):
+            return Start(Ps, None, f"Cao α-ILMI: stabilising after {outer + 1} outer "
+                                   "iteration(s)", "cao")
+        lo, hi, P_hi = 0.0, max(1.0, 2.0 * abscissa + 1.0), None
+        for _ in range(30):  # find a feasible α
+            if ctx.out_of_time() or ctx.out_of_sdps():
+                break
+            out, Gs, Ps, _ = trial(hi)
+            if Gs is not None:
+                P_hi = Ps
+                break
+            lo, hi = hi, 2.0 * hi
+        if P_hi is None:
+            break
+        while hi - lo > bisect_tol * max(1.0, abs(hi)):
+            if ctx.out_of_time() or ctx.out_of_sdps():
+                break
+            mid = 0.5 * (lo + hi)
+            out, Gs, Ps, _ = trial(mid)
+            if Gs is not None:
+                hi, P_hi = mid, Ps
+            else:
+                lo = mid
+        ctx.info["cao_alpha"].append(hi)
+        move = np.linalg.norm((X - P_hi) @ sd.B) / max(np.linalg.norm(X @ sd.B), 1e-300)
+        X = P_hi
+        if move < 1e-6:  # X stopped moving with α* > 0: the method cannot decide
+            return Start(None, Status.NO_STABILIZING_GAIN,
+                         f"Cao α-ILMI stalled at α* = {hi:.4g} > 0 (X no longer moves): no "
+                         "stabilising gain found (not a proof that none exists)", "cao")
+    if ctx.out_of_time():
+        return Start(None, Status.TIME_LIMIT, "time limit reached in the Cao α-ILMI", "cao")
+    if ctx.out_of_sdps():
+        return Start(None, Status.MAX_ITERATIONS, "SDP cap reached in the Cao α-ILMI", "cao")
+    alphas = ctx.info["cao_alpha"]
+    tail = f" (α* = {alphas[-1]:.4g} > 0)" if alphas else ""
+    return Start(None, Status.NO_STABILIZING_GAIN,
+                 f"Cao α-ILMI found no stabilising gain in {max_outer} outer iterations{tail}; "
+                 "not a proof that none exists", "cao")
+
+
+def _surrogate(sd: ScaledData) -> tuple[ScaledData, np.ndarray, np.ndarray]:
+    """Stabilisation surrogate: the scaled plant with weights ``Q = I, N = 0, R = I``.
+
+    Used when phase 1 fails with the problem's own weights (a singular state weight,
+    as in HE1 (h2), can make both the S-variable SDP and the α-ILMI fail). Returns
+    the surrogate data, its LQR gain and Riccati solution.
+    """
+    n, m = sd.n, sd.m
+    su = replace(sd, Qxx=np.eye(n), Qxu=np.zeros((n, m)), Quu=np.eye(m), Rinv=np.eye(m),
+                 Fx=np.vstack([np.eye(n), np.zeros((m, n))]),
+                 Fu=np.vstack([np.zeros((n, m)), np.eye(m)]),
+                 B1=np.eye(n) / np.sqrt(n), D21=np.zeros((sd.p, n)))
+    X = solve_continuous_are(su.A, su.B, su.Qxx, su.Quu)
+    X = 0.5 * (X + X.T)
+    return su, su.B.T @ X, X
+
+
+def _start_from_gain(ctx: Context, sd: ScaledData, Gs: np.ndarray, phase: str,
+                     what: str) -> Start:
+    """Certify a stabilising scaled gain by its Lyapunov matrix; start phase 2 there."""
+    X_lin = sd.inflated_lyapunov(Gs, ctx.margin)
+    if X_lin is None:
+        return Start(None, Status.NOT_STABILIZING, f"{what} does not stabilise the closed loop",
+                     phase)
+    cert = ctx.check(sd, Gs, sd.inflated_lyapunov(Gs, ctx.margin, relative=False))
+    ok = ctx.acceptable(cert)
+    if ok:
+        ctx.offer(sd, Gs, X_lin, cert)
+    ctx.record(phase="start", out=None, cert=cert, accepted=ok)
+    if not ok:
+        return Start(None, Status.UNCERTIFIED,
+                     f"the Lyapunov certificate of {what} failed the re-check: {cert.message}",
+                     phase)
+    return Start(X_lin, None, f"started from {what}", phase)
+
+
+def _sv(ctx: Context, sd: ScaledData, K: np.ndarray, *, label: str):
+    """One S-variable SDP; returns ``(Gs, Ps, cert, why)`` (``Gs`` None on failure)."""
+    sv = SVStep(sd, margin=ctx.margin, solver=ctx.solver, settings=ctx.settings)
+    sv.Kref.value = K
+    out = ctx.run_sdp(sv.sdp, phase=label)
+    if not out.solved:
+        ctx.record(phase=label, out=out, cert=None, accepted=False)
+        return None, None, None, out, (f"solver status {out.status}"
+                                       + (f": {out.error}" if out.error else ""))
+    try:
+        Gs = sv.gain()
+    except np.linalg.LinAlgError as exc:  # singular S: no gain
+        ctx.record(phase=label, out=out, cert=None, accepted=False)
+        return None, None, None, out, f"S is singular ({exc})"
+    Ps = np.asarray(sv.P.value, dtype=float)
+    return Gs, 0.5 * (Ps + Ps.T), None, out, ""
+
+
+def _large_start(ctx: Context, sd: ScaledData) -> Start:
+    """Phase 1 without an SDP for ``n > SDP_PHASE1_MAX_N`` (see the module docstring).
+
+    Open-loop stable: ``G = 0`` if it is admissible. Otherwise the shift continuation of
+    the descent methods (:func:`lmi_sof.solvers.descent.common.start_parameters`: Lyapunov
+    solves only), whose gain is certified by its own Lyapunov matrix.
+    """
+    pr = ctx.problem
+    zero = np.zeros(pr.gain_shape)
+    if (np.max(np.linalg.eigvals(sd.A).real) < 0
+            and pr.parametrization.residual(zero) <= 1e-12):
+        st = _start_from_gain(ctx, sd, sd.to_scaled_gain(zero), "zero",
+                              "G = 0 (the plant is open-loop stable)")
+        st.message = (f"phase 1: n = {sd.n} > {SDP_PHASE1_MAX_N}, open-loop stable plant: "
+                      f"{st.message}")
+        return st
+    from ..descent.common import start_parameters
+
+    theta, init = start_parameters(pr, None, time_limit=ctx.time_left())
+    if theta is None:
+        return Start(None, init.status, f"phase 1 (shift continuation, n = {sd.n}): "
+                     f"{init.message}", "continuation")
+    Gs = sd.to_scaled_gain(pr.transformed_gain(pr.parametrization.gain(theta)))
+    st = _start_from_gain(ctx, sd, sd.gain_of(sd.theta_of(Gs)), "continuation",
+                          "the shift-continuation gain")
+    st.message = f"phase 1: n = {sd.n} > {SDP_PHASE1_MAX_N}: {st.message}"
+    return st
+
+
+def initialise(ctx: Context, sd: ScaledData, G0, lqr, *, fallback: bool,
+               cao_max_outer: int) -> Start:
+    """Phase 1 (or the given ``G0``): a certified starting point ``X`` (scaled), best set in ctx.
+
+    Order: S-variable SDP from ``K_lqr`` with the problem's weights; then (fallback)
+    the same SDP on the stabilisation surrogate (``Q = I, R = I``), then the
+    Cao–Lam–Sun α-ILMI from ``X_lqr``, then the α-ILMI on the surrogate. A surrogate
+    gain is certified for the real problem by its Lyapunov matrix.
+    """
+    pr = ctx.problem
+    if G0 is not None:
+        if not np.isfinite(cost(pr, G0)):
+            return Start(None, Status.NOT_STABILIZING,
+                         "G0 does not stabilise the closed loop", "G0")
+        Gs = sd.to_scaled_gain(pr.transformed_gain(G0))
+        return _start_from_gain(ctx, sd, sd.gain_of(sd.theta_of(Gs)), "G0", "G0")
+    if lqr is None:
+        return Start(None, Status.NO_STABILIZING_GAIN, ctx.info.get("lqr_reason", "no LQR"),
+                     "none")
+    if sd.n > SDP_PHASE1_MAX_N:
+        return _large_start(ctx, sd)
+    if ctx.out_of_time():
+        return Start(None, Status.TIME_LIMIT, "time limit reached before phase 1", "sv")
+    Xs = sd.P_scaled(lqr.X)
+    Ks = lqr.K / sd.du[:, None] * sd.t[None, :]
+    Gs, Ps, _, out, why = _sv(ctx, sd, Ks, label="sv")
+    if Gs is not None:
+        Ps, cert = ctx.repair(sd, Gs, Ps)
+        ok = ctx.acceptable(cert)
+        if ok:
+            ctx.offer(sd, Gs, Ps, cert)
+        ctx.record(phase="sv", out=out, cert=cert, accepted=ok)
+        if ok:
+            return Start(Ps, None, "phase 1: S-variable SDP from K_lqr", "sv")
+        why = f"its answer failed the re-check ({cert.message})"
+    notes = [f"S-variable SDP from K_lqr failed ({why})"]
+    ctx.info["sv_failure"] = why
+    if ctx.out_of_time():
+        return Start(None, Status.TIME_LIMIT, "time limit reached in phase 1", "sv")
+    if not fallback:
+        status = (Status.INFEASIBLE if out.status.startswith("infeasible")
+                  else Status.UNCERTIFIED if out.solved else Status.SOLVER_ERROR)
+        return Start(None, status, f"phase 1: {notes[0]}", "sv")
+    try:
+        su, Ksu, Xsu = _surrogate(sd)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        su = None
+        notes.append(f"no surrogate LQR ({exc})")
+    if su is not None and not ctx.out_of_sdps():
+        Gs, _, _, out, why = _sv(ctx, su, Ksu, label="sv-surr")
+        if Gs is not None:
+            stable = np.max(np.linalg.eigvals(sd.closed_loop(Gs)[0]).real) < 0
+            ctx.record(phase="sv-surr", out=out, cert=None, accepted=bool(stable))
+            if stable:
+                st = _start_from_gain(ctx, sd, Gs, "sv-surrogate",
+                                      "the surrogate S-variable gain")
+                if st.status is None:
+                    st.message = f"phase 1: {notes[0]}; S-variable SDP on the Q = I, R = I " \
+                                 "surrogate gave a stabilising gain"
+                    return st
+            why = "its gain does not stabilise"
+        notes.append(f"surrogate S-variable SDP failed ({why})")
+    start = _cao(ctx, sd, Xs, max_outer=cao_max_outer)
+    if start.status is None or start.status == Status.TIME_LIMIT or su is None:
+        start.message = f"phase 1: {'; '.join(notes)}; {start.message}"
+        return start
+    notes.append(start.message)
+    start = _cao(ctx, su, Xsu, max_outer=cao_max_outer, real=sd)
+    start.message = f"phase 1: {'; '.join(notes)}; surrogate: {start.message}"
+    statuses = {h["solver_status"] for h in ctx.history}
+    if start.status == Status.NO_STABILIZING_GAIN and not statuses & {
+            "optimal", "optimal_inaccurate", "infeasible", "infeasible_inaccurate"}:
+        # no SDP of phase 1 was solved at all: a solver failure, not a negative answer
+        start.status = Status.SOLVER_ERROR
+        start.message = (f"phase 1: every SDP failed in the solver (statuses "
+                         f"{sorted(statuses)}); {start.message}")
+    return start
+
+
+# --------------------------------------------------------------------------- result
+def finish(ctx: Context, *, status: Status, message: str, G0, nit: int) -> SOFResult:
+    """Build the :class:`SOFResult` from the best certified point."""
+    pr = ctx.problem
+    best = ctx.best
+    if ctx.n_violations and status in (Status.CONVERGED, Status.MAX_ITERATIONS,
+                                       Status.TIME_LIMIT):
+        status = Status.UNCERTIFIED
+        message += (f"; {ctx.n_violations} SDP answer(s) failed the numpy re-check "
+                    f"(max relative violation {ctx.max_violation:.3g})")
+    if not ctx.certified_solver and best is not None:
+        status = Status.UNCERTIFIED
+        message = (f"solver {ctx.solver} is not trusted for certificates: the bound is not "
+                   f"certified (max relative violation J > bound seen: "
+                   f"{ctx.max_violation_any:.3g}; of the returned point: "
+                   f"{best.cert.violation if best.cert is not None else 0.0:.3g}); " + message)
+    ctx.info.update({
+        "solver": ctx.solver, "solver_settings": ctx.settings, "margin": ctx.margin,
+        "cert_rtol": ctx.cert_rtol, "certificate_violations": ctx.n_violations,
+        "max_certificate_violation": ctx.max_violation,
+    })
+    if best is not None:
+        ctx.info["certificate_check"] = best.cert.as_dict() if best.cert is not None else None
+        jl = ctx.info.get("J_lqr")
+        if jl:
+            ctx.info["gap_to_lqr"] = best.J / jl - 1.0
+    x = jac = None
+    if best is not None:
+        x = pr.parametrization.params(best.G_hat)
+        model = CostModel(pr)
+        pt = model.point(best.G_hat)
+        jac = model.grad(pt)
+        # second-order check of the limit: the bound can stop decreasing at a
+        # non-stationary point (P-K alternation, ill-conditioned SDPs); that is a stall.
+        # Predicted remaining decrease of a Newton step, relative: g'H^-1 g / (2 J).
+        H = model.hess(pt)
+        lam = np.linalg.eigvalsh(0.5 * (H + H.T)) if H.size else np.zeros(0)
+        if lam.size and lam[0] > 0:
+            pred = float(jac @ np.linalg.solve(H, jac)) / (2.0 * max(abs(best.J), 1e-300))
+        else:  # not locally convex: no model of the remaining decrease
+            pred = np.inf if np.linalg.norm(jac) > 0 else 0.0
+        ctx.info["predicted_decrease"] = pred
+        if status == Status.CONVERGED and pred > STATIONARITY_TOL:
+            status = Status.STALLED
+            message += (f"; but the limit is not stationary: a Newton step would lower J by "
+                        f"{pred:.3g} (relative) > {STATIONARITY_TOL:g}")
+    frame = ctx.frame
+    keys = []
+    for row in ctx.history:
+        keys.extend(k for k in row if k not in keys)
+    frame.add_columns(*(k for k in keys if k not in COMMON_COLUMNS))
+    frame.rows.extend(ctx.history)  # rows carry their own times (recorded as they happened)
+    cert_P = None if best is None else best.P_phys
+    res = frame.finish(G=None if best is None else best.G_hat, status=status, message=message,
+                       nit=nit, x=x, jac=jac, nsdp=ctx.nsdp,
+                       nlyap=int(ctx.info.get("nlyap", 0)),
+                       bound=None if best is None else best.bound, info=ctx.info,
+                       J=None if best is None else best.J)
+    # the certificate of the returned gain: J(G) <= bound = tr(P W3), P in the problem's
+    # own state coordinates (checked by Cholesky, see certify)
+    res["certificate"] = cert_P
+    res.info.pop("certificate", None)
+    return res
+
+
+def make_context(problem, method: str, *, frame, max_sdp: int, tol: float, patience: int,
+                 solver: str, margin: float, cert_rtol: float, verbose: bool,
+                 solver_options: dict | None) -> Context:
+    """Validate the common options and create the run context (``frame``: the run frame)."""
+    if frame is None:  # a direct call outside lmi_sof.solve
+        from ..frame import RunFrame
+
+        frame = RunFrame(problem, method=method)
+    solver = str(solver).upper()
+    settings = solver_settings(solver, solver_options)
+    if max_sdp < 1 or patience < 1 or not tol >= 0 or not margin > 0:
+        raise OptionError("need max_sdp >= 1, patience >= 1, tol >= 0 and margin > 0")
+    return Context(problem=problem, method=method, max_sdp=int(max_sdp), tol=float(tol),
+                   patience=int(patience), time_limit=frame.time_limit, solver=solver,
+                   settings=settings, margin=float(margin), cert_rtol=float(cert_rtol),
+                   verbose=bool(verbose), user_options=dict(solver_options or {}),
+                   frame=frame)
+
+
+def prepare(ctx: Context, *, scaling: bool, G0):
+    """Phase 0 and scaling: ``(sd, lqr)``; ``lqr`` is ``None`` when the Riccati equation fails."""
+    pr = ctx.problem
+    if G0 is not None:
+        res = pr.parametrization.residual(G0)
+        if res > 1e-8 * max(1.0, float(np.abs(G0).max())):
+            raise ShapeError("G0", pr.gain_shape, np.shape(G0),
+                             f"G0 is off the admissible gain set by {res:.3g} (structure mask "
+                             "zeros or the finite-cost condition D11 - D12 G D21 = 0)")
+    try:
+        lqr = lqr_solution(pr)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        lqr = None
+        ctx.info["lqr_reason"] = (f"phase 0: no stabilising state feedback ({exc}); (A, B) is "
+                                  "not stabilisable, so no static output feedback exists")
+    ctx.info["J_lqr"] = None if lqr is None else lqr.J
+    sd = scale_problem(pr, scaling=scaling, J_lqr=None if lqr is None else lqr.J,
+                       X_lqr=None if lqr is None else lqr.X)
+    ctx.info["scaling"] = sd.info
+    return sd, lqr
+
+
+
+def start_run(ctx: Context, G0, *, scaling: bool, fallback: bool, cao_max_outer: int):
+    """Scaling, phase 0 and phase 1 shared by ``ilmi`` and ``ilmi-vk``.
+
+    Returns ``(scaled_data, start, done)``; ``done`` is the finished result when the run
+    ends here (no free gain parameter, or no certified stabilising start).
+    """
+    sd, lqr = prepare(ctx, scaling=scaling, G0=G0)
+    if sd.k == 0:
+        return sd, None, _no_freedom(ctx, sd, G0)
+    start = initialise(ctx, sd, G0, lqr, fallback=fallback, cao_max_outer=cao_max_outer)
+    ctx.info["phase1"] = start.phase1
+    ctx.info["phase1_message"] = start.message
+    if start.status is not None:
+        return sd, start, finish(ctx, status=start.status, message=start.message, G0=G0, nit=0)
+    ctx.info["G1"] = ctx.best.G_hat.copy()
+    ctx.info["J1"] = ctx.best.J
+    return sd, start, None
+
+
+
+def _no_freedom(ctx: Context, sd: ScaledData, G0) -> SOFResult:
+    """No free gain parameter: the only admissible gain is evaluated."""
+    pr = ctx.problem
+    G = pr.parametrization.gain(np.zeros(0))
+    J = cost(pr, G)
+    if np.isfinite(J):
+        ctx.best = Iterate(Gs=sd.to_scaled_gain(pr.transformed_gain(G)), Ps=np.eye(sd.n),
+                           G_hat=G, bound=J, J=J)
+        return finish(ctx, status=Status.CONVERGED,
+                      message="no free gain parameter: the only admissible gain is returned",
+                      G0=G0, nit=0)
+    return finish(ctx, status=Status.NO_STABILIZING_GAIN,
+                  message="no free gain parameter and the only admissible gain does not "
+                          "stabilise", G0=G0, nit=0)

@@ -1,0 +1,359 @@
+"""The convex step of the iterative LMI solved exactly by Riccati elimination of ``P``.
+
+Derivation (general H2 form, transformed gain ``G``, ``A_cl = A - B G C``, weights
+``Qxx = C1'C1``, ``N = Qxu = C1'D12``, ``R = Quu = D12'D12 > 0``, ``S = B R^-1 B'``)
+-------------------------------------------------------------------------------------
+Completing the square in ``G`` gives, for every symmetric ``P``,
+
+    A_cl'P + P A_cl + W1(G) = A'P + PA + Qxx - (PB + N) R^-1 (PB + N)' + Ψ' R^-1 Ψ,
+    Ψ = B'P + N' - R G C,   W1(G) = Qxx - N G C - C'G'N' + C'G' R G C.
+
+The only non-convex term is ``-(PB + N) R^-1 (PB + N)'`` (concave in ``P``). Its tangent
+at a linearisation point ``X`` majorises it with the gap ``(P - X) S (P - X)``; after a
+Schur complement of the ``-R`` block the phase-2 LMI of the iterative LMI at ``X`` is
+
+    [[Φ_X(P), Ψ'], [Ψ, -R]] <= -ε diag(I, 0)
+      <=>   A_cl'P + P A_cl + W1(G) + (P - X) S (P - X) + ε I <= 0.          (1)
+
+The cross weight ``N`` has disappeared: it only enters through ``W1(G)``. The Dyu
+feedthrough is outside this derivation: ``G`` is the transformed gain, affine in the
+free parameters whenever the structure allows it (otherwise the method reports the
+problem unsupported). With ``D = P - X`` and ``Q_X(G) = A_cl'X + X A_cl + W1(G) + ε I``,
+(1) is the Riccati inequality ``A_cl'D + D A_cl + D S D + Q_X <= 0``. For ``A_cl``
+Hurwitz it is feasible iff the Riccati *equation*
+
+    A_cl'D + D A_cl + D S D + Q_X(G) = 0                                     (2)
+
+has a stabilising solution ``D-`` (``A_cl + S D-`` Hurwitz), and every feasible ``D``
+satisfies ``D >= D-`` (comparison theorem for the maximal solution of the
+sign-flipped equation ``A'Y + YA - YSY - Q_X = 0``, ``Y = -D``; Lancaster & Rodman,
+*Algebraic Riccati Equations*, 1995). ``P- = X + D-`` is positive definite because
+``A_cl'P- + P- A_cl = -(W1 + D-SD- + εI) < 0`` with ``A_cl`` Hurwitz. Hence, when the
+noise does not enter the measurement (``D21 = 0``, so ``W3 = B1 B1'`` does not
+depend on ``G``), the SDP ``min_{P,G} tr(W3 P)`` s.t. (1) equals
+
+    min_θ  φ_X(θ) = tr(W3 P-(G(θ))),
+
+a smooth **convex** function of the free gain parameters ``θ`` (the partial minimum
+over ``P`` of a jointly convex problem; ``G`` is affine in ``θ``). Its derivatives,
+with ``Ã = A_cl + S D-``, ``E = R G C - N' - B'P-`` and ``Ã L + L Ã' + W3 = 0``:
+
+* gradient ``∇_G φ = 2 E L C'`` (Newton's gradient formula with ``P`` replaced by
+  ``P-`` and the Lyapunov operator by that of the Riccati closed loop ``Ã``);
+* Hessian ``H[Δi, Δj] = 2<Δi, R Δj C L C'> - 2<Δj, B'Pi L C'> - 2<Δi, B'Pj L C'>
+  + 2 tr(L Pi S Pj)`` with ``Ã'Pi + Pi Ã + C'Δi'E + E'Δi C = 0``.
+
+``D-`` is computed by Newton–Kleinman on (2): ``Ã_j'D_{j+1} + D_{j+1}Ã_j = D_j S D_j -
+Q_X`` with ``Ã_j = A_cl + S D_j`` (one real Schur form and one ``trsyl`` per
+iteration, :func:`~lmi_sof.lyapunov.closed_loop_factorization`: Schur, or
+eigen-coordinates for well-conditioned large ``Ã``), warm-started from the last
+solution; the residual of iterate ``j+1`` is exactly ``(D_{j+1} - D_j) S (D_{j+1} -
+D_j)``. The iteration stays stabilising and converges iff ``D-`` exists, so a
+failure (``Ã_j`` not Hurwitz, no convergence, ``P-`` not positive definite) is the
+infeasibility test of ``G``: ``φ = +inf`` there.
+
+Each convex step is minimised by a damped Newton method on ``φ_X`` (backtracking
+on ``φ``, eigenvalue floor on the Hessian), ``O(k n^3)`` per inner iteration with
+``k`` free parameters instead of an SDP in ``n(n+1)/2 + k`` variables.
+
+Where the reduction does not hold the SDP path is used (the caller states why):
+``D21 != 0`` makes ``W3`` depend on ``G`` and ``tr(W3(G) P-(G))`` is not convex as it
+stands.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import LinAlgError, cho_factor
+
+from ...lyapunov import EigenLyapunov, SchurLyapunov, closed_loop_factorization
+from .lmi_blocks import ScaledData
+
+__all__ = ["RiccatiConvexStep", "StepPoint", "StepSolution", "riccati_reason"]
+
+#: Newton–Kleinman stops when the residual ``||(D_{j+1} - D_j) S (D_{j+1} - D_j)||`` is
+#: below this, relative to ``||Q_X|| + ||A_cl|| ||X||`` (rounding level of (2)).
+NK_RTOL = 1e-14
+NK_MAXIT = 60
+
+
+def riccati_reason(sd: ScaledData) -> str | None:
+    """Why the Riccati elimination does not apply to ``sd`` (``None`` if it does)."""
+    if sd.has_d21:
+        return ("D21 != 0: the noise enters the measurement, W3(G) = B_cl B_cl' depends on "
+                "the gain and tr(W3(G) P(G)) is not a convex function of the gain; the "
+                "convex step is solved as an SDP (tangent bound on P^-1)")
+    return None
+
+
+@dataclass
+class StepPoint:
+    """``φ_X`` and what it needs at one parameter vector ``θ`` (scaled coordinates)."""
+
+    theta: np.ndarray
+    G: np.ndarray
+    feasible: bool
+    phi: float
+    D: np.ndarray | None = None
+    P: np.ndarray | None = None
+    lyap: SchurLyapunov | EigenLyapunov | None = None  # factorisation of Ã = A_cl + S D-
+    nk_iterations: int = 0
+    _grad: np.ndarray | None = None
+    _L: np.ndarray | None = None
+    _E: np.ndarray | None = None
+
+
+@dataclass
+class StepSolution:
+    """Outcome of one convex step: the minimiser, its certificate and how it was reached."""
+
+    point: StepPoint
+    inner_iterations: int
+    evaluations: int
+    converged: bool
+    decrement: float
+    message: str
+    expired: bool = False
+
+
+class RiccatiConvexStep:
+    """``φ_X(θ) = tr(W3 P-(θ))`` at a linearisation point ``X`` (see the module docstring).
+
+    Parameters
+    ----------
+    sd : ScaledData
+        The scaled problem (``D21 = 0``).
+    eps : float
+        Strictness margin ``ε`` of (1), absolute in the scaled coordinates (the SDP's
+        form of the margin, ``ε I``).
+    shift : float
+        Decay-rate margin ``σ``: ``A`` is replaced by ``A + σ I`` in (1), i.e. the margin
+        ``2σ P`` instead of ``ε I``. A margin proportional to ``P`` itself keeps the
+        certificate strict (``-(A_cl'P + P A_cl + W1) >= 2σ P``) in every direction in
+        which ``P`` lives, where ``ε I`` would inflate the bound by ``ε tr(W3 Y)``, large
+        for lightly damped models.
+    """
+
+    def __init__(self, sd: ScaledData, *, eps: float = 0.0, shift: float = 0.0):
+        if sd.has_d21:
+            raise ValueError(riccati_reason(sd))
+        self.sd = sd
+        self.eps = float(eps)
+        self.shift = float(shift)
+        self.path = "auto"
+        self.S = sd.B @ sd.Rinv @ sd.B.T
+        self.S = 0.5 * (self.S + self.S.T)
+        self.W3 = sd.B1 @ sd.B1.T
+        self.dirs = sd.Mmap.T.reshape(sd.k, sd.m, sd.p)
+        self.X: np.ndarray | None = None
+        self.nschur = 0
+        self.nsolve = 0
+        self.nevals = 0
+
+    # ------------------------------------------------------------------ basics
+    def set_point(self, X: np.ndarray) -> None:
+        """Linearise at ``X`` (scaled, symmetric)."""
+        self.X = 0.5 * (X + X.T)
+
+    def closed_loop(self, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(A_cl + σ I, W1)`` of a scaled gain."""
+        sd = self.sd
+        Acl = sd.A - sd.B @ G @ sd.C
+        if self.shift:
+            Acl = Acl + self.shift * np.eye(sd.n)
+        NGC = sd.Qxu @ G @ sd.C
+        W1 = sd.Qxx - NGC - NGC.T + sd.C.T @ G.T @ sd.Quu @ G @ sd.C
+        return Acl, 0.5 * (W1 + W1.T)
+
+    def _schur(self, M: np.ndarray) -> SchurLyapunov | EigenLyapunov:
+        self.nschur += 1
+        return closed_loop_factorization(M, path=self.path)
+
+    def riccati(self, G: np.ndarray, D0: np.ndarray | None = None
+                ) -> tuple[np.ndarray | None, SchurLyapunov | None, int]:
+        """Stabilising solution ``D-`` of (2) by Newton–Kleinman (``None`` if there is none).
+
+        ``D0``: warm start, or a list of them tried in turn (one is used only if
+        ``A_cl + S D0`` is Hurwitz; ``D = 0`` last).
+        Returns ``(D, schur_of_Ã, iterations)``; the Schur form is that of ``A_cl + S D-``.
+        """
+        Acl, W1 = self.closed_loop(G)
+        X = self.X
+        QX = Acl.T @ X + X @ Acl + W1 + self.eps * np.eye(self.sd.n)
+        QX = 0.5 * (QX + QX.T)
+        scale = np.linalg.norm(QX, 1) + np.linalg.norm(Acl, 1) * np.linalg.norm(X, 1) + 1e-300
+        D = None
+        lyap = None
+        starts = [] if D0 is None else D0 if isinstance(D0, (list, tuple)) else [D0]
+        for cand in starts:
+            if cand is None:
+                continue
+            lyap = self._schur(Acl + self.S @ cand)
+            if lyap.is_stable:
+                D = cand
+                break
+        if D is None:
+            D = np.zeros_like(X)
+            lyap = self._schur(Acl)
+            if not lyap.is_stable:
+                return None, None, 0
+        for it in range(1, NK_MAXIT + 1):
+            rhs = QX - D @ self.S @ D
+            Dn = lyap.solve_observability(rhs)
+            self.nsolve += 1
+            dD = Dn - D
+            res = np.linalg.norm(dD @ self.S @ dD, 1)
+            if not np.all(np.isfinite(Dn)):
+                return None, None, it
+            D = Dn
+            lyap = self._schur(Acl + self.S @ D)
+            if not lyap.is_stable:
+                return None, None, it
+            if res <= NK_RTOL * scale:
+                return D, lyap, it
+        return None, None, NK_MAXIT
+
+    def evaluate(self, theta: np.ndarray, D0: np.ndarray | None = None) -> StepPoint:
+        """``φ_X`` at ``θ`` (``inf`` outside the feasible set)."""
+        self.nevals += 1
+        theta = np.asarray(theta, dtype=float)
+        G = self.sd.gain_of(theta)
+        D, lyap, it = self.riccati(G, D0)
+        if D is None:
+            return StepPoint(theta, G, False, np.inf, nk_iterations=it)
+        P = self.X + D
+        P = 0.5 * (P + P.T)
+        try:
+            # domain test (P- > 0 <=> A_cl Hurwitz); the floor keeps a P that is only
+            # semidefinite by rounding (unobservable modes) inside, the certificate check
+            # of an accepted step is strict
+            cho_factor(P + 1e-13 * abs(np.trace(P)) / self.sd.n * np.eye(self.sd.n))
+        except LinAlgError:  # P- not positive definite: A_cl not Hurwitz
+            return StepPoint(theta, G, False, np.inf, nk_iterations=it)
+        phi = float(np.sum(self.W3 * P))
+        return StepPoint(theta, G, True, phi, D=D, P=P, lyap=lyap, nk_iterations=it)
+
+    # ------------------------------------------------------------ derivatives
+    def _adjoint(self, pt: StepPoint) -> tuple[np.ndarray, np.ndarray]:
+        if pt._L is None:
+            sd = self.sd
+            pt._L = pt.lyap.solve_controllability(self.W3)
+            self.nsolve += 1
+            pt._E = sd.Quu @ pt.G @ sd.C - sd.Qxu.T - sd.B.T @ pt.P
+        return pt._L, pt._E
+
+    def grad(self, pt: StepPoint) -> np.ndarray:
+        """``∇_θ φ_X`` (one Lyapunov solve on the Schur form of ``Ã``)."""
+        if pt._grad is None:
+            L, E = self._adjoint(pt)
+            gG = 2.0 * E @ L @ self.sd.C.T
+            pt._grad = self.sd.Mmap.T @ gG.ravel()
+        return pt._grad
+
+    def _B_dP(self, pt: StepPoint, E: np.ndarray) -> np.ndarray:
+        """``B'P_i`` (k, m, n) for every free direction: ``Ã'P_i + P_i Ã + C'Δi'E + E'Δi C = 0``.
+
+        The right-hand sides have rank ``<= 2 min(m, p)``: in eigen-coordinates each
+        direction costs ``O(m n^2)`` instead of a dense ``O(n^3)`` solve.
+        """
+        sd, lyap, k = self.sd, pt.lyap, self.sd.k
+        V = np.empty((k, sd.m, sd.n))
+        if isinstance(lyap, EigenLyapunov):
+            Vv, Wv = lyap.V, lyap.W
+            CV, EV, BW = sd.C @ Vv, E @ Vv, (Wv @ sd.B).conj().T
+            for i in range(k):
+                R1 = CV.conj().T @ self.dirs[i].T @ EV
+                Y = lyap.observability_eig(R1 + R1.conj().T)
+                V[i] = (BW @ Y @ Wv).real
+        else:
+            CZ, EZ = sd.C @ lyap.Z, E @ lyap.Z
+            BZ = sd.B.T @ lyap.Z
+            for i in range(k):
+                R1 = CZ.T @ self.dirs[i].T @ EZ
+                Pit = lyap.solve_observability_schur(R1 + R1.T)
+                Pit = 0.5 * (Pit + Pit.T)
+                V[i] = BZ @ Pit @ lyap.Z.T
+        self.nsolve += k
+        return V
+
+    def _dD(self, pt: StepPoint, step: np.ndarray) -> np.ndarray:
+        """Derivative of ``D-`` along ``step`` (one Lyapunov solve on ``Ã``)."""
+        sd = self.sd
+        _, E = self._adjoint(pt)
+        Dl = (sd.Mmap @ step).reshape(sd.m, sd.p)
+        R1 = sd.C.T @ Dl.T @ E
+        self.nsolve += 1
+        return pt.lyap.solve_observability(R1 + R1.T)
+
+    def hess(self, pt: StepPoint) -> np.ndarray:
+        """Hessian of ``φ_X`` in ``θ`` (``k`` low-rank Lyapunov solves on ``Ã``)."""
+        sd = self.sd
+        L, E = self._adjoint(pt)
+        k = sd.k
+        V = self._B_dP(pt, E)
+        CLC = sd.C @ L @ sd.C.T
+        Jg = sd.Mmap.T  # rows: vec(Δ_i)
+        T1 = 2.0 * Jg @ np.kron(sd.Quu, CLC) @ Jg.T
+        VL = V @ L  # (k, m, n)
+        M = VL @ sd.C.T  # B'Pi L C', (k, m, p)
+        Xc = Jg @ M.reshape(k, -1).T  # Xc[j, i] = <Δj, B'Pi L C'>
+        T4 = 2.0 * np.einsum("ab,jbl,ial->ij", sd.Rinv, VL, V)
+        H = T1 - 2.0 * (Xc + Xc.T) + T4
+        return 0.5 * (H + H.T)
+
+    # ------------------------------------------------------------ minimiser
+    def minimise(self, theta0: np.ndarray, *, D0: np.ndarray | None = None,
+                 rtol: float = 1e-13, maxit: int = 100, expired=None) -> StepSolution:
+        """Damped Newton on ``φ_X`` from a feasible ``θ0``.
+
+        Stops when the Newton decrement ``g'H^-1 g / 2`` is below ``rtol |φ|`` (relative,
+        scale-invariant) or no step lowers ``φ``; ``expired()`` is checked before every
+        evaluation (the time limit is honoured inside a step).
+        """
+        pt = self.evaluate(theta0, D0)
+        nev = 1
+        if not pt.feasible:
+            return StepSolution(pt, 0, nev, False, np.inf, "start point infeasible for the step")
+        dec = np.inf
+        t_last = 1.0
+        for it in range(maxit):
+            if self.sd.k == 0:
+                return StepSolution(pt, it, nev, True, 0.0, "no free parameter")
+            g = self.grad(pt)
+            H = self.hess(pt)
+            lam, U = np.linalg.eigh(H)
+            floor = max(lam[-1], 1e-300) * 1e-12
+            lam = np.maximum(lam, floor)
+            step = -U @ ((U.T @ g) / lam)
+            dec = float(-g @ step) / 2.0
+            if dec <= rtol * abs(pt.phi):
+                return StepSolution(pt, it, nev, True, dec, "Newton decrement below tolerance")
+            dD = self._dD(pt, step)
+            # start where the last search ended (x2): near the domain boundary full steps
+            # are infeasible for several iterations, and each infeasible trial costs a
+            # failed Newton–Kleinman run
+            t = min(1.0, 2.0 * t_last)
+            new = None
+            for _ in range(40):
+                if expired is not None and expired():
+                    return StepSolution(pt, it, nev, False, dec, "time limit inside the step",
+                                        expired=True)
+                # Newton–Kleinman warm start: the first-order prediction D + t dD[step]
+                cand = self.evaluate(pt.theta + t * step, [pt.D + t * dD, pt.D])
+                nev += 1
+                # Armijo with a rounding allowance: near the minimum φ changes by O(1e-16 φ)
+                if cand.feasible and cand.phi <= pt.phi - 0.25 * t * 2.0 * dec + \
+                        1e-15 * abs(pt.phi):
+                    new = cand
+                    t_last = t
+                    break
+                t *= 0.5
+            if new is None or not new.phi < pt.phi:
+                if new is not None and new.phi <= pt.phi:
+                    pt = new
+                return StepSolution(pt, it + 1, nev, dec <= 1e-8 * abs(pt.phi), dec,
+                                    "no further decrease of the step objective (rounding level)")
+            pt = new
+        return StepSolution(pt, maxit, nev, False, dec, f"inner Newton cap {maxit} reached")

@@ -1,0 +1,95 @@
+"""The Riccati elimination of the convex step: same step as the SDP, exact derivatives."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import lmi_sof
+from lmi_sof.bounds import lqr_solution
+from lmi_sof.solvers.lmi.lmi_blocks import CLARABEL_SETTINGS, scale_problem
+from lmi_sof.solvers.lmi.riccati_step import RiccatiConvexStep, riccati_reason
+from lmi_sof.solvers.lmi.sdp_step import ConvexConcaveSDP
+
+# tight settings: the oracle must be more accurate than the comparison tolerance
+TIGHT = dict(CLARABEL_SETTINGS, tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
+
+
+def _setup(n, m, p, seed, shrink):
+    prob = lmi_sof.models.random_problem(n, m, p, seed=seed)
+    lqr = lqr_solution(prob)
+    sd = scale_problem(prob, J_lqr=lqr.J, X_lqr=lqr.X)
+    ref = lmi_sof.solve(prob, "newton")
+    # a stabilising gain away from the optimum, and its (inflated) Lyapunov matrix as X
+    G = sd.to_scaled_gain(prob.transformed_gain(ref.G)) * shrink
+    X = sd.inflated_lyapunov(G, 1e-8)
+    assert X is not None
+    return sd, G, X
+
+
+@pytest.mark.parametrize("spec", [(3, 1, 2, 0, 0.7), (4, 1, 2, 1, 0.8), (5, 2, 2, 2, 0.7),
+                                  (6, 2, 3, 3, 0.9)])
+def test_riccati_step_equals_sdp_step(spec):
+    n, m, p, seed, shrink = spec
+    sd, G, X = _setup(n, m, p, seed, shrink)
+    sdp = ConvexConcaveSDP(sd, margin=1e-8, solver="CLARABEL", settings=TIGHT, mode="ccp")
+    sdp.set_point(X)
+    out = sdp.sdp.solve()
+    assert out.solved
+    Gs, Ps = sdp.solution()
+    step = RiccatiConvexStep(sd, eps=float(sdp.eps.value))  # the SDP's own margin
+    step.set_point(X)
+    sol = step.minimise(sd.theta_of(G))
+    assert sol.converged, sol.message
+    P = sol.point.P
+    assert np.linalg.norm(P - Ps) <= 1e-6 * np.linalg.norm(Ps)
+    assert np.linalg.norm(sol.point.G - Gs) <= 1e-5 * np.linalg.norm(Gs)
+    # same optimal value; the exact step is never worse than the interior-point answer
+    assert sol.point.phi == pytest.approx(out.value, rel=1e-8)
+    # the eliminated P satisfies the step's inequality with equality up to D S D >= 0
+    Acl, W1 = step.closed_loop(sol.point.G)
+    D = P - X
+    R = Acl.T @ P + P @ Acl + W1 + step.eps * np.eye(n) + D @ step.S @ D
+    assert np.abs(R).max() <= 1e-9 * (np.abs(Acl).max() * np.abs(P).max() + np.abs(W1).max())
+
+
+def test_gradient_and_hessian_match_finite_differences():
+    sd, G, X = _setup(5, 2, 2, 2, 0.7)
+    step = RiccatiConvexStep(sd, eps=1e-10)
+    step.set_point(X)
+    th = sd.theta_of(G)
+    pt = step.evaluate(th)
+    g, H = step.grad(pt), step.hess(pt)
+    h = 1e-6
+    E = np.eye(sd.k)
+    gf = np.array([(step.evaluate(th + h * e).phi - step.evaluate(th - h * e).phi) / (2 * h)
+                   for e in E])
+    Hf = np.array([(step.grad(step.evaluate(th + h * e)) - step.grad(step.evaluate(th - h * e)))
+                   / (2 * h) for e in E])
+    assert np.linalg.norm(g - gf) <= 1e-6 * np.linalg.norm(g)
+    assert np.linalg.norm(H - Hf) <= 1e-5 * np.linalg.norm(H)
+    # convex: the partial minimum of a jointly convex problem
+    assert np.linalg.eigvalsh(H)[0] > 0
+
+
+def test_infeasible_gain_has_infinite_step_objective():
+    sd, G, X = _setup(4, 1, 2, 1, 0.8)
+    step = RiccatiConvexStep(sd, eps=0.0)
+    step.set_point(X)
+    Acl, _ = step.closed_loop(G)
+    # a gain that destabilises the loop is outside the step's domain
+    big = sd.theta_of(G) + 1e3 * np.ones(sd.k)
+    assert not step.evaluate(big).feasible
+    assert step.evaluate(big).phi == np.inf
+
+
+def test_reason_when_noise_enters_the_measurement():
+    base = lmi_sof.models.helicopter("lq")
+    prob = lmi_sof.SOFProblem(A=base.A, B=base.B, C=base.C, B1=base.B1, C1=base.C1,
+                              D11=base.D11, D12=base.D12, D21=np.array([[0.3, 0, 0, 0.2]]),
+                              Dyu=None, mask=None, setting="stochastic", feedthrough="ignore")
+    sd = scale_problem(prob)
+    assert "D21" in riccati_reason(sd)
+    assert riccati_reason(scale_problem(base)) is None
+    with pytest.raises(ValueError):
+        RiccatiConvexStep(sd, eps=0.0)
