@@ -393,7 +393,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser,
     from .sweep import check_config, run_sweep
 
     if args.from_head and "COMPARISONS_PROVENANCE" not in os.environ:
-        _config(args, args.command)
+        check_config(_config(args, args.command))
         return _reexec_from_head(sys.argv[1:] if argv is None else argv)
     cfg = _config(args, args.command)
     check_config(cfg)  # cheap checks before connecting anywhere
@@ -404,7 +404,8 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser,
         client = cfg.scheduler = _scheduler(args.scheduler)
     try:
         summary = run_sweep(cfg, quiet=args.quiet, verbose=args.verbose or None,
-                            argv=["python -m comparisons", *sys.argv[1:]])
+                            argv=["python -m comparisons",
+                                  *(sys.argv[1:] if argv is None else argv)])
     except KeyboardInterrupt:
         print("interrupted: finished rows are stored; run the same command again to resume",
               file=sys.stderr)

@@ -172,3 +172,25 @@ def test_git_state_dirty_only_for_code(tmp_path, monkeypatch):
     (tmp_path / "lmi_sof" / "b.py").write_text("y = 2\n")  # an untracked module is code
     state = store_mod.git_state()
     assert state["dirty"] is True and state["dirty_paths"] == ["lmi_sof/b.py"]
+
+
+def test_from_head_rows_carry_the_commit_clean(tmp_path):
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                          text=True).stdout.strip()
+    if not head:
+        pytest.skip("not a git checkout")
+    out = subprocess.run([sys.executable, "-m", "comparisons", "run", "--cases", "HE1-lq",
+                          "--methods", "newton", "--starts", "0", "--out", str(tmp_path),
+                          "--table", "t", "--from-head", "--quiet"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    st = Store(tmp_path / "t")
+    man = st.manifest()
+    sha = man["git"]["sha"]
+    # HEAD itself, or a later commit if another one landed meanwhile (a shared tree)
+    assert subprocess.run(["git", "merge-base", "--is-ancestor", head, sha],
+                          cwd=root).returncode == 0
+    assert man["git"]["dirty"] is False and man["git"]["source"] == "git archive HEAD"
+    row = st.load_runs().iloc[0]
+    assert row["git_sha"] == sha and not row["git_dirty"]
