@@ -21,4 +21,7 @@ class GustParameterError(AircraftModelError):
 
 
 class MissingDataError(LmiSofError, FileNotFoundError):
-    """The shipped DLM data file is missing; rebuild it with ``build_data``."""
+    """The shipped DLM data file is missing.
+
+    Rebuild it from a source checkout with ``python -m comparisons.models.build_aircraft_data``.
+    """
