@@ -98,34 +98,58 @@ def ev_limits_names(ev, kind: str):
             and (s.startswith("delta") or s in ("de", "da_sym_in", "da_sym_out"))]
 
 
-def sweep(ac: Aircraft, rhos) -> tuple[pd.DataFrame, dict]:
-    """Newton along the weight grid (warm start), each design evaluated."""
+def _design_row(ac: Aircraft, rho: float, G0):
+    prob = ac.problem(rho)
+    t = time.perf_counter()
+    res = lmi_sof.solve(prob, "newton", G0=G0)
+    dt = time.perf_counter() - t
+    if not np.isfinite(res.J):
+        return {"rho": rho, "status": str(res.status.value), "J": np.inf}, None
+    ev = ac.evaluate(res.G)
+    row = {"rho": rho, "status": str(res.status.value), "nit": res.nit, "time_s": dt,
+           "J": res.J, "stable": ev.stable, "WRBM_peak_%": ev.peak_change(ac.wrbm),
+           "WRBM_rms_%": ev.rms_change(ac.wrbm),
+           **{f"{s}_peak_%": ev.peak_change(s) for s in ac.extra_loads},
+           "peak_rate/limit": _max_ratio(ev, "rate", "peak"),
+           "rms_rate/limit": _max_ratio(ev, "rate", "rms"),
+           "peak_defl/limit": _max_ratio(ev, "deflection", "peak"),
+           "within_limits": ev.within_limits}
+    print(f"  {ac.key} rho={rho:.4g}: J={res.J:.5g} nit={res.nit} "
+          f"WRBM peak {row['WRBM_peak_%']:+.1f}% rate/limit "
+          f"{row['peak_rate/limit']:.2f} ok={ev.within_limits}", flush=True)
+    return row, res.G
+
+
+def sweep(ac: Aircraft, rhos, *, refine: int = 3) -> tuple[pd.DataFrame, dict]:
+    """Newton along the weight grid (warm start), each design evaluated; then ``refine``
+    geometric bisections of the weight between the last design within the limits and the
+    first one outside them (the knee of the trade-off curve)."""
     rows, gains = [], {}
     G = np.zeros((ac.m, ac.p))
     for rho in rhos:
-        prob = ac.problem(rho)
-        t = time.perf_counter()
-        res = lmi_sof.solve(prob, "newton", G0=G)
-        dt = time.perf_counter() - t
-        if not np.isfinite(res.J):
-            rows.append({"rho": rho, "status": str(res.status), "J": np.inf})
-            continue
-        G = res.G
-        ev = ac.evaluate(G)
-        gains[rho] = G
-        rows.append({"rho": rho, "status": str(res.status.value), "nit": res.nit,
-                     "time_s": dt, "J": res.J, "stable": ev.stable,
-                     "WRBM_peak_%": ev.peak_change(ac.wrbm),
-                     "WRBM_rms_%": ev.rms_change(ac.wrbm),
-                     **{f"{s}_peak_%": ev.peak_change(s) for s in ac.extra_loads},
-                     "peak_rate/limit": _max_ratio(ev, "rate", "peak"),
-                     "rms_rate/limit": _max_ratio(ev, "rate", "rms"),
-                     "peak_defl/limit": _max_ratio(ev, "deflection", "peak"),
-                     "within_limits": ev.within_limits})
-        print(f"  {ac.key} rho={rho:g}: J={res.J:.5g} nit={res.nit} "
-              f"WRBM peak {rows[-1]['WRBM_peak_%']:+.1f}% rate/limit "
-              f"{rows[-1]['peak_rate/limit']:.2f} ok={ev.within_limits}", flush=True)
-    return pd.DataFrame(rows), gains
+        row, Gr = _design_row(ac, rho, G)
+        rows.append(row)
+        if Gr is not None:
+            G = gains[rho] = Gr
+    df = pd.DataFrame(rows)
+    ok = df["within_limits"].fillna(False).astype(bool).to_numpy()
+    if ok.any() and not ok.all():
+        i = int(np.argmax(~ok))            # first design outside the limits along the grid
+        if i > 0 and ok[i - 1]:
+            lo_ok, hi_bad = float(df["rho"].iloc[i - 1]), float(df["rho"].iloc[i])
+            for _ in range(refine):
+                mid = float(np.sqrt(lo_ok * hi_bad))
+                row, Gr = _design_row(ac, mid, gains[lo_ok])
+                rows.append(row)
+                if Gr is None:
+                    break
+                gains[mid] = Gr
+                if row["within_limits"]:
+                    lo_ok = mid
+                else:
+                    hi_bad = mid
+    df = pd.DataFrame(rows).sort_values("rho", ascending=False).reset_index(drop=True)
+    return df, gains
 
 
 def select(df: pd.DataFrame) -> float:

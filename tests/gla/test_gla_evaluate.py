@@ -70,14 +70,17 @@ def test_rms_equals_the_psd_integral(toy):
     G = np.array([[-0.01]])
     gusts = discrete_gust_set(altitude=7000.0, mass=CRM_MASS, n=3)
     ev = evaluate(toy, G, gusts=gusts, u_sigma=5.0)
-    om = np.geomspace(1e-4, 1e4, 40001)
-    psd = output_psd(toy, G, ["load"], om, u_sigma=5.0)["load"]
-    rms_psd = np.sqrt(np.trapezoid(psd, om) / np.pi)
+    lw = np.linspace(np.log(1e-4), np.log(1e4), 6001)       # integrate in log(omega)
+    om = np.exp(lw)
+
+    def rms_of(psd):
+        return np.sqrt(np.trapezoid(psd * om, lw) / np.pi)
+
+    rms_psd = rms_of(output_psd(toy, G, ["load"], om, u_sigma=5.0)["load"])
     # closed-loop RMS includes the sensor noise, which the turbulence PSD leaves out: check the
     # open loop (no noise path) exactly and the closed loop from above
     psd0 = output_psd(toy, None, ["load"], om, u_sigma=5.0)["load"]
-    assert ev.rms.loc["load", "open"] == pytest.approx(np.sqrt(np.trapezoid(psd0, om) / np.pi),
-                                                       rel=1e-3)
+    assert ev.rms.loc["load", "open"] == pytest.approx(rms_of(psd0), rel=1e-3)
     assert ev.rms.loc["load", "closed"] >= rms_psd * (1 - 1e-3)
     assert ev.rms.loc["load", "closed"] == pytest.approx(rms_psd, rel=0.05)
 
