@@ -18,7 +18,9 @@ optima, and far above the ``sqrt(eps)`` at which stability itself becomes unreso
 means the first case, and the modes within that margin of the axis are reported with
 their relative observability ``|F1 v| / (|F1| |v|)`` and controllability
 ``|u^H F3| / (|F3| |u|)``; a gain that grew by ``100x`` or more from the start while
-the negative gradient still points outward (``-g·θ > 0``) means the second. In both
+the negative gradient still points outward (``-g·θ > 0``) *and* along which ``J`` keeps
+decreasing (a probe along the flattest outward Hessian direction, out to ``4 ||θ||``)
+means the second. In both
 cases the value reached is an upper bound of the infimum, and the value approached.
 """
 
@@ -117,10 +119,40 @@ def diagnose(problem, theta: np.ndarray, *, J: float, grad: np.ndarray | None = 
         n1 = float(np.linalg.norm(theta))
         outward = float(-np.asarray(grad) @ np.asarray(theta)) > 0
         if n0 > 0 and n1 >= GAIN_GROWTH * n0 and outward:
-            return InfimumDiagnosis(
-                True, "gain norm", float(J),
-                f"infimum not attained: the cost decreases towards J = {J:.10g} as the gain "
-                f"grows without bound (||θ|| grew {n1 / n0:.3g}x during the descent and the "
-                "negative gradient still points outward; a singular control weight allows "
-                "cheap control)", {"gain_growth": n1 / n0, "theta_norm": n1})
+            ray = _ray_probe(problem, theta, grad, J)
+            if ray is not None:
+                return InfimumDiagnosis(
+                    True, "gain norm", float(ray[-1][1]),
+                    f"infimum not attained: the cost decreases towards J = {ray[-1][1]:.10g} "
+                    f"(reached {J:.10g}) as the gain grows without bound (||θ|| grew "
+                    f"{n1 / n0:.3g}x during the descent, and J keeps decreasing along the "
+                    "flattest outward direction out to 4 ||θ||: a singular control weight "
+                    "allows cheap control)",
+                    {"gain_growth": n1 / n0, "theta_norm": n1, "ray": ray})
     return InfimumDiagnosis(False, None, float(J), "", {"relative_margin": rel})
+
+
+def _ray_probe(problem, theta, grad, J):
+    """``[(t, J(θ + t ||θ|| d))]`` when ``J`` decreases strictly along the whole ray, else None.
+
+    ``d``: the eigenvector of the smallest Hessian eigenvalue, oriented downhill. A flat but
+    genuine minimum (COMPleib AC18: λ_min = 4e-6 against 3e7) has ``J`` rising along it.
+    """
+    from ...cost import CostModel
+
+    model = CostModel(problem)
+    pt = model.point_theta(theta)
+    if not pt.stable:
+        return None
+    H = model.hess(pt)
+    lam, V = np.linalg.eigh(0.5 * (H + H.T))
+    d = V[:, 0] if -grad @ V[:, 0] >= 0 else -V[:, 0]
+    nt = float(np.linalg.norm(theta))
+    out, last = [], J
+    for t in (0.5, 1.0, 2.0, 4.0):
+        Jt = model.point_theta(theta + t * nt * d).J
+        if not np.isfinite(Jt) or not Jt < last:
+            return None
+        out.append((t, float(Jt)))
+        last = Jt
+    return out
