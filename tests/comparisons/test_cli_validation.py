@@ -111,3 +111,23 @@ def test_main_computes_and_prints_the_headline(tmp_path, capsys):
     assert f"report written: {tmp_path / 'README.md'}" in out
     assert main(argv) == 0  # a second main resumes: nothing computed
     assert "computed 0 runs" in capsys.readouterr().out
+
+
+def test_main_publish_writes_the_reference_table(tmp_path, capsys, monkeypatch):
+    import comparisons.cli as cli
+
+    monkeypatch.setattr(cli, "RESULTS", str(tmp_path / "ref"))
+    monkeypatch.setattr(cli, "LOCAL", str(tmp_path / "local"))
+    argv = ["--cases", "HE1-lq", "--methods", "newton", "--starts", "0", "--code-version", "t",
+            "--quiet"]
+    assert main(["main", *argv]) == 0  # the user's run: local table and local report
+    assert (tmp_path / "local" / "main" / "runs.csv").exists()
+    assert "your run" in (tmp_path / "local" / "README.md").read_text()
+    assert not (tmp_path / "ref").exists()
+    assert main(["main", "--publish", *argv]) == 0  # the maintainers' reference
+    assert (tmp_path / "ref" / "main" / "runs.csv").exists()
+    assert "this is the reference" in (tmp_path / "ref" / "README.md").read_text()
+    assert main(["run", "--preset", "sweep", *argv]) == 0
+    assert (tmp_path / "ref" / "sweep" / "runs.csv").exists()
+    assert main(["run", *argv]) == 0
+    assert (tmp_path / "local" / "scratch" / "runs.csv").exists()
