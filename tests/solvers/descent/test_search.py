@@ -67,3 +67,14 @@ def test_certified_local_minimum_is_a_cholesky_fact():
 def test_start_budget_scales_with_size():
     assert portfolio_size(8) > portfolio_size(100) > portfolio_size(300) == 0
     assert portfolio_size(300, starts=3) == 3
+
+
+def test_executor_gives_the_serial_answer():
+    from concurrent.futures import ThreadPoolExecutor
+
+    prob = lmi_sof.models.compleib("AC6")
+    serial = lmi_sof.solve(prob, "newton", seed=1)
+    with ThreadPoolExecutor(2) as ex:
+        par = lmi_sof.solve(prob, "newton", seed=1, executor=ex)
+    assert par.J == pytest.approx(serial.J, rel=1e-12)
+    assert par.info["search"]["n_minima"] == serial.info["search"]["n_minima"]
