@@ -95,9 +95,10 @@ def _add_run_options(p: argparse.ArgumentParser, command: str) -> None:
                         "of the same name: 'main' (the default comparison: HE1, a COMPleib "
                         "subset, aircraft, CRM, every method, starts 0,1, timeout 30 s), "
                         "'sweep' (all 62 COMPleib x newton, ilmi, bfgs, anderson-moore, "
-                        "timeout 60 s), 'heavy' (aircraft and CRM with the SDP methods, "
-                        "timeout 240 s, one at a time), 'weights' (control-weight sweep on "
-                        "aircraft and CRM, descent methods); other options override it")
+                        "timeout 60 s), 'heavy' (aircraft and CRM with newton, ilmi, "
+                        "ilmi-ls, timeout 180 s, one at a time), 'weights' (control-weight "
+                        "sweep on aircraft and CRM, descent methods); other options override "
+                        "it")
     g.add_argument("--cases", action="append", metavar="LIST",
                    help="comma-separated cases or groups: HE1-lq, HE1-h2, any COMPleib name "
                         "(AC5, NN1, ...), aircraft[key=value,...], crm[key=value,...], "

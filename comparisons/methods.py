@@ -196,8 +196,9 @@ def method_groups() -> dict[str, tuple[str, ...]]:
     states (on the regional aircraft, 127 states, one ILMI run took > 150 s and 8 GB
     before it was stopped, so the SDP methods meet the aircraft and the CRM in
     ``heavy``); ``sweep``: Newton, ILMI (capped) and two baselines; ``heavy``: Newton
-    (the time reference) and every SDP method, uncapped; ``descent``: every method that
-    needs no SDP solver.
+    (the time reference), ``ilmi`` and ``ilmi-ls``, uncapped (``ilmi-vk``, the classic
+    alternation, stalls at non-stationary points already on the small cases and is left
+    out there); ``descent``: every method that needs no SDP solver.
     """
     table = method_table()
     names = sorted(table, key=display_rank)
@@ -209,7 +210,7 @@ def method_groups() -> dict[str, tuple[str, ...]]:
     sweep = [n for n in ("newton", "ilmi", "bfgs", "anderson-moore") if n in table]
     return {"all": every, "main": every,
             "sweep": tuple(_capped(n, table) for n in sweep),
-            "heavy": tuple(n for n in names if n == "newton" or sdp(n)),
+            "heavy": tuple(n for n in names if n in ("newton", "ilmi", "ilmi-ls")),
             "descent": tuple(n for n in names if not sdp(n))}
 
 

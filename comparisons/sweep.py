@@ -34,8 +34,9 @@ LOCAL = "results/local"
 #: ``main``: the default comparison (HE1 both weightings, a COMPleib subset, the regional
 #: aircraft, the CRM; every method, SDP methods up to the aircraft's size).
 #: ``sweep``: all 62 COMPleib problems x Newton, ILMI and two baselines.
-#: ``heavy``: the aircraft and the CRM (277 states) with the SDP methods: one at a time,
-#: each with up to 12 GiB (one ILMI run on the 127-state aircraft holds about 8.3 GB).
+#: ``heavy``: the aircraft and the CRM (277 states) with Newton and the ILMI methods: one
+#: at a time, each with up to 12 GiB (an ILMI run on the 127-state aircraft holds about
+#: 8.3 GB) and 180 s (ILMI stops at that limit on both: 13 iterations on the aircraft).
 #: ``weights``: the aircraft and the CRM under control weights x0.1, x1, x10 (descent methods).
 PRESETS: dict[str, dict] = {
     "main": {"table": "main", "cases": ["default"], "methods": ["main"], "starts": [0, 1],
@@ -43,7 +44,7 @@ PRESETS: dict[str, dict] = {
     "sweep": {"table": "sweep", "cases": ["compleib"], "methods": ["sweep"], "starts": [0],
               "timeout": 60.0, "jobs": 2},
     "heavy": {"table": "heavy", "cases": ["aircraft", "crm"], "methods": ["heavy"],
-              "starts": [0], "timeout": 240.0, "jobs": 1, "memory": 12.0},
+              "starts": [0], "timeout": 180.0, "jobs": 1, "memory": 12.0},
     "weights": {"table": "weights", "cases": ["weights"], "methods": ["descent"],
                 "starts": [0], "timeout": 60.0, "jobs": 2},
 }
