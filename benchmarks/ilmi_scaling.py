@@ -1,18 +1,23 @@
-"""ILMI cost versus plant size, beside Newton on the same plants (one run).
+"""ILMI cost versus plant size, beside Newton on the same plants (one run, side by side).
 
-For n = 5, 10, 20, 30 (random SOF-stabilisable LQ plants, ``lmi_sof.models.random_problem``)
-this runs ``"ilmi"`` (phase 1 + accelerated phase 2), the plain convex–concave
-iteration (``accelerate=False``, capped) and Newton from the ILMI phase-1 gain
-``G1`` (the same start as ILMI's phase 2), and records
+For random SOF-stabilisable plants (``lmi_sof.models.random_problem``) of n = 5 ... 127
+states and for the aircraft GLA model (127 states; ``--crm`` adds the 277-state CRM)
+this runs
 
-* seconds per SDP (wall clock of ``Problem.solve``, median) and solver iterations,
-* total seconds until the true ``J`` is within 1e-4 (relative) of Newton's local
-  optimum from ``G1``, read off the ILMI history,
-* Newton's total seconds.
+* ``"ilmi"`` (default: Riccati-eliminated convex steps, Anderson-extrapolated
+  linearisation point; every accepted iterate a certified convex-step solution),
+* ``"ilmi[step=sdp]"``, the same scheme with each convex step an SDP (Clarabel), capped,
+  only where affordable (``n <= --sdp-max-n``),
+* Newton from the ILMI phase-1 gain ``G1`` (the same start as ILMI's phase 2, so both
+  approach the same local minimum),
 
-Writes ``results/ilmi_scaling.csv``, ``results/ilmi_scaling.png`` and
-``results/ilmi_scaling.md``. Run: ``python benchmarks/ilmi_scaling.py`` (about 15 min on
-2 cores); ``--plot-only`` redraws the figure from the stored CSV.
+and records for each: total seconds, convex steps, seconds per step, the gap of the
+final ``J`` and of the certified bound to Newton's optimum, the seconds until the best
+certified ``J`` is within 1e-4 of it (read off the history), and the number of strict
+certificates. Writes ``results/ilmi_scaling.csv``, ``.png`` and ``.md``. Run:
+``python benchmarks/ilmi_scaling.py`` (about 15-30 min on 2 shared cores);
+``--plot-only`` redraws the figure from the stored CSV. Timings on a shared machine are
+noisy: ratios in one run are the meaningful numbers.
 """
 
 from __future__ import annotations
@@ -28,53 +33,61 @@ import pandas as pd
 
 import lmi_sof
 
-SIZES = [(5, 1, 2), (10, 1, 2), (20, 2, 4), (30, 3, 6)]
+SIZES = [(5, 1, 2), (10, 1, 2), (20, 2, 4), (30, 3, 6), (60, 3, 6), (127, 2, 6)]
 TARGET = 1e-4
 
 
 def time_to_target(history: pd.DataFrame, J_ref: float, target: float = TARGET) -> float:
     """First history time at which the best certified J is within ``target`` of ``J_ref``."""
-    ok = history["J"].to_numpy() <= J_ref * (1.0 + target)
+    J = pd.to_numeric(history["J"], errors="coerce").to_numpy()
+    ok = J <= J_ref * (1.0 + target)
     return float(history["time"].to_numpy()[ok][0]) if ok.any() else np.nan
 
 
-def run(seeds: list[int], time_limit: float, plain_cap: int) -> pd.DataFrame:
+def _row(label, case, n, res, newton, J_ref):
+    steps = max(int(res.nit), 1)
+    return {
+        "case": case, "n": n, "variant": label, "status": str(res.status),
+        "phase1": res.info.get("phase1"), "steps": res.nit, "nsdp": res.nsdp,
+        "sec": res.time, "sec_per_step": res.time / steps,
+        "sec_to_1e-4": time_to_target(res.history, J_ref),
+        "J": res.J, "bound": res.get("bound", np.nan), "J_newton": J_ref,
+        "rel_gap": (res.J - J_ref) / J_ref,
+        "bound_gap": (res.get("bound", np.nan) - J_ref) / J_ref,
+        "strict_certificates": res.info.get("strict_certificates", np.nan),
+        "newton_sec": newton.time, "newton_nit": newton.nit,
+        "time_ratio": res.time / max(newton.time, 1e-9),
+    }
+
+
+def run_case(case: str, prob, *, time_limit: float, sdp_cap: int, sdp_max_n: int) -> list[dict]:
+    res = lmi_sof.solve(prob, "ilmi", time_limit=time_limit)
+    G1 = res.info.get("G1")
+    newton = lmi_sof.solve(prob, "newton", G0=G1)
+    J_ref = newton.J
+    rows = [_row("ilmi", case, prob.n, res, newton, J_ref)]
+    if prob.n <= sdp_max_n:
+        sdp = lmi_sof.solve(prob, "ilmi", step="sdp", max_sdp=sdp_cap, time_limit=time_limit)
+        rows.append(_row("ilmi[step=sdp]", case, prob.n, sdp, newton, J_ref))
+    for r in rows:
+        print({k: r[k] for k in ("case", "variant", "status", "steps", "sec", "rel_gap",
+                                 "bound_gap", "newton_sec")}, flush=True)
+    return rows
+
+
+def run(seeds: list[int], time_limit: float, sdp_cap: int, sdp_max_n: int, crm: bool
+        ) -> pd.DataFrame:
     rows = []
     for n, m, p in SIZES:
-        for seed in seeds:
+        for seed in seeds[: 1 if n > 30 else None]:
             prob = lmi_sof.models.random_problem(n, m, p, seed=seed)
-            t0 = time.perf_counter()
-            res = lmi_sof.solve(prob, "ilmi", time_limit=time_limit)
-            wall = time.perf_counter() - t0
-            G1 = res.info.get("G1")
-            newton = lmi_sof.solve(prob, "newton", G0=G1) if G1 is not None else None
-            J_ref = newton.J if newton is not None else np.nan
-            h = res.history
-            sdp = h[h["solver_status"] != "none"]
-            plain = lmi_sof.solve(prob, "ilmi", accelerate=False, max_sdp=plain_cap,
-                                  time_limit=time_limit)
-            rows.append({
-                "n": n, "m": m, "p": p, "seed": seed, "status": str(res.status),
-                "phase1": res.info.get("phase1"), "nsdp": res.nsdp,
-                "sec_per_sdp": float(sdp["sdp_time"].median()) if len(sdp) else np.nan,
-                "solver_sec_per_sdp": float(pd.to_numeric(sdp["solver_time"]).median())
-                if len(sdp) else np.nan,
-                "ipm_iters_per_sdp": float(pd.to_numeric(sdp["solver_iterations"]).median())
-                if len(sdp) else np.nan,
-                "ilmi_total_sec": wall, "ilmi_sec_to_1e-4": time_to_target(h, J_ref),
-                "J_ilmi": res.J, "bound_ilmi": res.get("bound", np.nan),
-                "J_newton": J_ref, "rel_gap": (res.J - J_ref) / J_ref,
-                "newton_status": str(newton.status) if newton is not None else "n/a",
-                "newton_sec": newton.time if newton is not None else np.nan,
-                "newton_nit": newton.nit if newton is not None else 0,
-                "plain_status": str(plain.status), "plain_nsdp": plain.nsdp,
-                "plain_rel_gap": (plain.J - J_ref) / J_ref,
-                "plain_sec_to_1e-4": time_to_target(plain.history, J_ref),
-                "violations": res.info.get("certificate_violations", 0),
-            })
-            print({k: rows[-1][k] for k in ("n", "seed", "status", "nsdp", "sec_per_sdp",
-                                             "ilmi_sec_to_1e-4", "newton_sec", "rel_gap")},
-                  flush=True)
+            rows += run_case(f"rand n={n} s{seed}", prob, time_limit=time_limit,
+                             sdp_cap=sdp_cap, sdp_max_n=sdp_max_n)
+    rows += run_case("aircraft", lmi_sof.models.aircraft().sof_problem(),
+                     time_limit=time_limit, sdp_cap=sdp_cap, sdp_max_n=sdp_max_n)
+    if crm:
+        rows += run_case("crm", lmi_sof.models.crm(), time_limit=4 * time_limit,
+                         sdp_cap=sdp_cap, sdp_max_n=sdp_max_n)
     return pd.DataFrame(rows)
 
 
@@ -84,23 +97,22 @@ def plot(df: pd.DataFrame, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    g = df.groupby("n").median(numeric_only=True)
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    ax[0].loglog(g.index, g["sec_per_sdp"], "o-", label="ILMI: seconds per SDP")
-    ax[0].loglog(g.index, g["sec_per_sdp"].iloc[0] * (g.index / g.index[0]) ** 4.5, "k:",
-                 label="~ n^4.5")
-    ax[0].set_xlabel("n")
-    ax[0].set_ylabel("seconds")
-    ax[0].legend()
-    ax[0].grid(True, which="both", alpha=0.3)
-    ax[1].loglog(g.index, g["ilmi_sec_to_1e-4"], "o-", label="ILMI (accelerated)")
-    ax[1].loglog(g.index, g["plain_sec_to_1e-4"], "s--", label="ILMI plain CCP (capped)")
-    ax[1].loglog(g.index, g["newton_sec"], "^-", label="Newton (from G1, to convergence)")
-    ax[1].set_xlabel("n")
-    ax[1].set_ylabel("seconds to J within 1e-4 of Newton's optimum")
-    ax[1].legend()
-    ax[1].grid(True, which="both", alpha=0.3)
-    fig.suptitle("ILMI vs Newton on random SOF plants (median over seeds)")
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for label, mk in (("ilmi", "o-"), ("ilmi[step=sdp]", "s--")):
+        d = df[df.variant == label].groupby("n").median(numeric_only=True)
+        if len(d):
+            ax[0].loglog(d.index, d["sec_per_step"], mk, label=f"{label}: s per convex step")
+            ax[1].loglog(d.index, d["sec"], mk, label=f"{label}: total s")
+    d = df[df.variant == "ilmi"].groupby("n").median(numeric_only=True)
+    ax[1].loglog(d.index, d["newton_sec"], "^-", label="Newton from G1: total s")
+    for a in ax:
+        a.set_xlabel("n (states)")
+        a.set_ylabel("seconds")
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=8)
+    ax[0].set_title("cost of one convex step")
+    ax[1].set_title("run to the stopping rule")
+    fig.suptitle("ILMI (Riccati steps / SDP steps) vs Newton (median over seeds, 2 shared cores)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
 
@@ -109,7 +121,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--time-limit", type=float, default=300.0)
-    ap.add_argument("--plain-cap", type=int, default=40)
+    ap.add_argument("--sdp-cap", type=int, default=60)
+    ap.add_argument("--sdp-max-n", type=int, default=20)
+    ap.add_argument("--crm", action="store_true", help="add the 277-state CRM (~5-15 min)")
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "results")
     ap.add_argument("--plot-only", action="store_true",
                     help="redraw ilmi_scaling.png from the stored ilmi_scaling.csv, run nothing")
@@ -119,22 +133,24 @@ def main() -> None:
         return
     warnings.filterwarnings("ignore", message="Solution may be inaccurate")
     args.out.mkdir(parents=True, exist_ok=True)
-    df = run(list(range(args.seeds)), args.time_limit, args.plain_cap)
+    t0 = time.perf_counter()
+    df = run(list(range(args.seeds)), args.time_limit, args.sdp_cap, args.sdp_max_n, args.crm)
     df.to_csv(args.out / "ilmi_scaling.csv", index=False)
     plot(df, args.out / "ilmi_scaling.png")
-    g = df.groupby("n").median(numeric_only=True)
-    cols = ["sec_per_sdp", "ipm_iters_per_sdp", "nsdp", "ilmi_sec_to_1e-4", "ilmi_total_sec",
-            "newton_sec", "rel_gap", "plain_rel_gap"]
+    cols = ["case", "variant", "status", "phase1", "steps", "sec", "sec_per_step",
+            "sec_to_1e-4", "rel_gap", "bound_gap", "strict_certificates", "newton_sec",
+            "time_ratio"]
+    import cvxpy
+
     md = ["# ILMI scaling vs Newton", "",
-          f"Machine: {platform.processor() or platform.machine()}, python "
-          f"{platform.python_version()}, cvxpy {lmi_sof.solvers.lmi.ilmi.cp.__version__}, "
-          f"Clarabel (pinned settings). Seeds per size: {args.seeds}. Plain CCP capped at "
-          f"{args.plain_cap} SDPs. Medians over seeds; 'rel_gap' = (J_ilmi - J_newton) / "
-          "J_newton with Newton started from the ILMI phase-1 gain G1.", "",
-          g[cols].to_markdown(floatfmt=".3g"), "",
-          "Statuses: " + ", ".join(f"n={r.n} s{r.seed}: {r.status} (plain: {r.plain_status})"
-                                   for r in df.itertuples()), "",
-          f"Certificate violations: {int(df['violations'].sum())}."]
+          f"Machine: {platform.processor() or platform.machine()} (2 cores shared with other "
+          f"jobs: timings are noisy, compare within a row), python {platform.python_version()}, "
+          f"cvxpy {cvxpy.__version__}, Clarabel (pinned settings, faer). Seeds per size: "
+          f"{args.seeds} (1 above n = 30). SDP steps capped at {args.sdp_cap} SDPs, run for "
+          f"n <= {args.sdp_max_n}. 'rel_gap' / 'bound_gap' = (J or certified bound - "
+          "J_newton) / J_newton, Newton started from the ILMI phase-1 gain G1; 'time_ratio' = "
+          f"ILMI seconds / Newton seconds. Total benchmark time {time.perf_counter() - t0:.0f} s.",
+          "", df[cols].to_markdown(index=False, floatfmt=".3g"), ""]
     (args.out / "ilmi_scaling.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 

@@ -108,6 +108,14 @@ def ilmi_ls(problem, G0=None, *, frame=None, max_sdp: int = 300, tol: float = 1e
         return done
     ctx.info["bound1"] = ctx.best.bound
     status, message, nit = _phase2(ctx, sd, start.X, accelerate=True)
+    # where the accepted points came from: an SDP certificate, or the extrapolation /
+    # line search on J (certified by their own Lyapunov matrix)
+    src: dict = {}
+    for row in ctx.history:
+        if row.get("phase") == "ccp" and row.get("accepted"):
+            key = "sdp" if row.get("step") == "sdp" else "line search / extrapolation"
+            src[key] = src.get(key, 0) + 1
+    ctx.info["accepted_points"] = src
     return finish(ctx, status=status, message=f"{start.message}; {message}", G0=G0, nit=nit)
 
 

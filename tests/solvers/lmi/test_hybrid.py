@@ -257,3 +257,11 @@ def test_he2_margin_reduction_reaches_newton():
     assert res.info["certificate_violations"] == 0
     assert res.bound >= res.J * (1 - 1e-9)
     _check_history(res)
+
+
+def test_hybrid_says_where_its_points_come_from(he1_lq):
+    _, res = he1_lq
+    src = res.info["accepted_points"]
+    acc = res.history[(res.history.phase == "ccp") & res.history.accepted.astype(bool)]
+    assert sum(src.values()) == len(acc)
+    assert set(src) <= {"sdp", "line search / extrapolation"}
