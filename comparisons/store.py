@@ -8,7 +8,8 @@ Layout of one table directory (``<out>/<table>/``)::
     pending/rows/KEY.json    rows finished since the last consolidation (atomic writes)
     pending/traces/KEY.*     their traces
     pending/damaged/         pending files that could not be read (kept for inspection)
-    .lock                    advisory lock held while the tables or the manifest change
+    pending/.lock            advisory lock: exclusive while the tables or the manifest change,
+                             shared while a reader takes its snapshot
 
 Every finished run is written at once as its own file (write to a temporary name,
 then :func:`os.replace`), so an interrupted sweep loses nothing. :meth:`Store.consolidate`
@@ -247,16 +248,24 @@ class Store:
         return self.path / "pending" / "damaged"
 
     @contextlib.contextmanager
-    def locked(self):
-        """Hold the table's advisory lock (``.lock``, :func:`fcntl.flock`) for the block."""
-        self.path.mkdir(parents=True, exist_ok=True)
+    def locked(self, shared: bool = False):
+        """Hold the table's advisory lock (``pending/.lock``, :func:`fcntl.flock`).
+
+        Writers take it exclusively; readers (``shared=True``) take it shared, and only
+        when the table has a ``pending`` directory already (reading never creates files).
+        """
+        lock = self.path / "pending" / ".lock"
+        if shared and not lock.parent.exists():
+            yield
+            return
+        lock.parent.mkdir(parents=True, exist_ok=True)
         try:
             import fcntl
         except ImportError:  # not POSIX: no inter-process lock available
             yield
             return
-        with open(self.path / ".lock", "a") as fh:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        with open(lock, "a") as fh:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_SH if shared else fcntl.LOCK_EX)
             try:
                 yield
             finally:
@@ -403,12 +412,17 @@ class Store:
             return pd.DataFrame()
 
     def load_runs(self, include_pending: bool = True) -> pd.DataFrame:
-        """The runs table (with rows not yet consolidated when ``include_pending``)."""
-        frames = [self._load_table("runs")]
-        if include_pending:
-            rows, _ = self._read_pending_rows()
-            if rows:
-                frames.append(pd.DataFrame(rows))
+        """The runs table (with rows not yet consolidated when ``include_pending``).
+
+        Table and pending rows are read under the shared lock, so a consolidation by
+        another process cannot move rows between the two reads.
+        """
+        with self.locked(shared=True):
+            frames = [self._load_table("runs")]
+            if include_pending:
+                rows, _ = self._read_pending_rows()
+                if rows:
+                    frames.append(pd.DataFrame(rows))
         frames = [f for f in frames if len(f)]
         if not frames:
             return pd.DataFrame()
@@ -419,11 +433,12 @@ class Store:
 
     def load_traces(self, include_pending: bool = True) -> pd.DataFrame:
         """All per-iteration traces (column ``key`` joins to the runs table)."""
-        frames = [self._load_table("traces")]
-        if include_pending and self.pending_traces.exists():
-            for p in sorted(self.pending_traces.glob("*")):
-                if p.suffix in (".parquet", ".csv") and not p.name.startswith("."):
-                    frames.append(self._read_trace_file(p))
+        with self.locked(shared=True):
+            frames = [self._load_table("traces")]
+            if include_pending and self.pending_traces.exists():
+                for p in sorted(self.pending_traces.glob("*")):
+                    if p.suffix in (".parquet", ".csv") and not p.name.startswith("."):
+                        frames.append(self._read_trace_file(p))
         frames = [f for f in frames if len(f)]
         if not frames:
             return pd.DataFrame()
