@@ -56,6 +56,15 @@ def _recheck(prob, G) -> dict:
     return out
 
 
+def _reason(res) -> str:
+    """The method's message; a MemoryError says which cap it hit."""
+    text = str(res.get("message", ""))
+    cap = os.environ.get("COMPARISONS_MEMORY_GB", "0")
+    if "MemoryError" in text and cap not in ("", "0", "0.0", "None"):
+        text += f" (per-run memory cap {cap} GiB, see --memory)"
+    return text
+
+
 def _bounds(prob) -> dict:
     import lmi_sof
 
@@ -128,7 +137,7 @@ def run_task(task: dict) -> dict:
         G = res.get("G")
         check = _recheck(prob, G)
         row.update(
-            status=str(res.status), reason=str(res.get("message", "")),
+            status=str(res.status), reason=_reason(res),
             J=float(res.get("J", np.inf)), bound=float(res.get("bound", np.nan)),
             nit=int(res.get("nit", 0)), nlyap=int(res.get("nlyap", 0)),
             nsdp=int(res.get("nsdp", 0)), nfev=int(res.get("nfev", 0)),

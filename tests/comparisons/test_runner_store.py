@@ -117,4 +117,5 @@ def test_memory_cap_fails_the_run_not_the_machine(sleepy_env):
                        memory=1.5))
     big, small = sorted(out, key=lambda o: o.row["key"])
     assert big.row["status"] in ("solver_error", "error") and "MemoryError" in big.row["reason"]
+    assert "memory cap 1.5 GiB" in big.row["reason"]
     assert small.row["status"] == "converged"
