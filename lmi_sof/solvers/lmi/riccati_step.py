@@ -217,6 +217,13 @@ class RiccatiConvexStep:
 
     def evaluate(self, theta: np.ndarray, D0: np.ndarray | None = None) -> StepPoint:
         """``φ_X`` at ``θ`` (``inf`` outside the feasible set)."""
+        # a trial outside the domain may overflow in Newton–Kleinman before it is detected:
+        # that is the infeasibility answer, not a warning for the user (nor an error
+        # under ``python -W error``)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return self._evaluate(theta, D0)
+
+    def _evaluate(self, theta: np.ndarray, D0) -> StepPoint:
         self.nevals += 1
         theta = np.asarray(theta, dtype=float)
         G = self.sd.gain_of(theta)
