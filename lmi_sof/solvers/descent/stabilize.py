@@ -15,7 +15,8 @@ with ``α(θ) = max Re λ(A - B G(θ) C) < 0``:
    search works well on such functions (Lewis & Overton, *Nonsmooth optimization via
    quasi-Newton methods*, Math. Programming 2013; it is the first phase of HIFOO,
    Burke, Henrion, Lewis & Overton 2006). Runs start from the continuation's last
-   gain, from the start gain and from seeded random gains, until one reaches
+   gain, from the start gain and from seeded random gains, each followed by gradient
+   sampling (Burke, Lewis & Overton 2005) when BFGS stalls above 0, until one reaches
    ``α < 0`` with a margin or the budget is spent; the lowest ``α`` found is reported
    when none is negative.
 
@@ -36,7 +37,7 @@ from scipy.linalg import eig
 from ...result import Status
 from .continuation import find_stabilizing_gain
 
-__all__ = ["StabilizationResult", "stabilize", "abscissa_and_gradient"]
+__all__ = ["StabilizationResult", "stabilize", "abscissa_and_gradient", "fixed_unstable_modes"]
 
 
 @dataclass
@@ -66,6 +67,8 @@ class StabilizationResult:
     runs : list of dict
         One record per abscissa-minimisation run (start, iterations, final abscissa).
     continuation_stages : list of dict
+    fixed_modes : list of complex
+        Eigenvalues with ``Re >= 0`` that no admissible gain moves (when none stabilises).
     """
 
     G: np.ndarray
@@ -79,6 +82,7 @@ class StabilizationResult:
     time: float = 0.0
     runs: list = field(default_factory=list)
     continuation_stages: list = field(default_factory=list)
+    fixed_modes: list = field(default_factory=list)
 
 
 def abscissa_and_gradient(problem, theta: np.ndarray) -> tuple[float, np.ndarray]:
@@ -194,6 +198,69 @@ def _bfgs_abscissa(problem, theta0, *, target, maxiter, deadline):
     return x, fx, it, why
 
 
+def _min_norm_hull(Gm: np.ndarray) -> np.ndarray:
+    """Minimum-norm element of the convex hull of the rows of ``Gm`` (small QP, SLSQP)."""
+    from scipy.optimize import minimize
+
+    k = Gm.shape[0]
+    Q = Gm @ Gm.T
+    res = minimize(lambda w: float(w @ Q @ w), np.full(k, 1.0 / k),
+                   jac=lambda w: 2.0 * Q @ w, bounds=[(0.0, 1.0)] * k,
+                   constraints=[{"type": "eq", "fun": lambda w: np.sum(w) - 1.0,
+                                 "jac": lambda w: np.ones_like(w)}],
+                   method="SLSQP", options={"maxiter": 200, "ftol": 1e-14})
+    w = np.clip(res.x, 0.0, None)
+    w = w / w.sum() if w.sum() > 0 else np.full(k, 1.0 / k)
+    return w @ Gm
+
+
+def _gradient_sampling(problem, theta0, *, target, maxiter, deadline, rng):
+    """Gradient sampling (Burke, Lewis & Overton 2005) on ``α`` from ``theta0``.
+
+    At radius ``ε`` the gradients at ``k + 1`` points sampled in the ``ε``-ball approximate
+    the Clarke ``ε``-subdifferential; minus its minimum-norm element is a descent direction
+    even where ``α`` is nonsmooth (several rightmost eigenvalues), which is where BFGS stalls.
+    ``ε`` starts at a tenth of ``||θ||`` (the gain's own scale) and shrinks tenfold whenever
+    that element is shorter than ``1e-6`` of the first one seen.
+    """
+    x = np.asarray(theta0, float).copy()
+    fx, gx = abscissa_and_gradient(problem, x)
+    k = x.size
+    eps = 0.1 * max(float(np.linalg.norm(x)), 1e-8)
+    g_ref = None
+    it = 0
+    while it < maxiter and fx > target and eps > 1e-10 * max(float(np.linalg.norm(x)), 1.0):
+        it += 1
+        if deadline is not None and time.perf_counter() > deadline:
+            break
+        grads = [gx]
+        for _ in range(k + 1):
+            u = rng.standard_normal(k)
+            u *= eps * rng.uniform() ** (1.0 / k) / np.linalg.norm(u)
+            _, g = abscissa_and_gradient(problem, x + u)
+            if np.all(np.isfinite(g)):
+                grads.append(g)
+        gstar = _min_norm_hull(np.array(grads))
+        gn = float(np.linalg.norm(gstar))
+        g_ref = gn if g_ref is None else g_ref
+        if gn <= 1e-6 * g_ref:
+            eps *= 0.1
+            continue
+        d = -gstar / gn
+        t = eps
+        moved = False
+        for _ in range(30):
+            ft, gt = abscissa_and_gradient(problem, x + t * d)
+            if np.isfinite(ft) and ft < fx - 1e-8 * t * gn:
+                x, fx, gx = x + t * d, ft, gt
+                moved = True
+                break
+            t *= 0.5
+        if not moved:
+            eps *= 0.1
+    return x, fx, it
+
+
 def stabilize(problem, *, time_limit: float | None = None, seed: int = 0,
               theta0: np.ndarray | None = None, max_runs: int = 8,
               maxiter: int = 300, use_continuation: bool = True) -> StabilizationResult:
@@ -271,6 +338,14 @@ def stabilize(problem, *, time_limit: float | None = None, seed: int = 0,
             th0 = best_theta + s * rng.standard_normal(k) * 10.0 ** rng.uniform(-1, 1)
         th, alpha, it, why = _bfgs_abscissa(problem, th0, target=-margin, maxiter=maxiter,
                                             deadline=deadline)
+        if np.isfinite(alpha) and alpha >= 0:
+            # BFGS stalled at a nonsmooth point: gradient sampling from there
+            th_gs, a_gs, it_gs = _gradient_sampling(problem, th, target=-margin,
+                                                    maxiter=maxiter // 3, deadline=deadline,
+                                                    rng=rng)
+            if a_gs < alpha:
+                th, alpha, why = th_gs, a_gs, f"{why}, then gradient sampling"
+            it += it_gs
         nit += it
         runs.append({"start": label, "iterations": it, "abscissa": alpha, "stop": why})
         if np.isfinite(alpha) and alpha < best_alpha:
@@ -282,8 +357,41 @@ def stabilize(problem, *, time_limit: float | None = None, seed: int = 0,
                         stages)
     status = (Status.TIME_LIMIT if deadline is not None and time.perf_counter() > deadline
               else Status.NO_STABILIZING_GAIN)
-    return done(best_theta, best_alpha, status,
-                f"no stabilising gain found: the lowest spectral abscissa reached is "
-                f"{best_alpha:.4g} over {len(runs)} abscissa-minimisation runs (the plant may "
-                "not be stabilisable by static output feedback)", "abscissa-bfgs", nit, runs,
-                stages)
+    fixed = fixed_unstable_modes(problem, rng=rng)
+    why = ("the plant may not be stabilisable by static output feedback" if not fixed else
+           "no static gain stabilises: closed-loop eigenvalue(s) "
+           + ", ".join(f"{lam:.4g}" for lam in fixed)
+           + " with Re >= 0 are the same for every admissible gain (fixed modes)")
+    res = done(best_theta, best_alpha, status,
+               f"no stabilising gain found: the lowest spectral abscissa reached is "
+               f"{best_alpha:.4g} over {len(runs)} abscissa-minimisation runs ({why})",
+               "abscissa-bfgs", nit, runs, stages)
+    res.fixed_modes = fixed
+    return res
+
+
+def fixed_unstable_modes(problem, *, rng=None, trials: int = 3) -> list:
+    """Eigenvalues with ``Re >= 0`` shared by ``A - B G C`` at random admissible gains.
+
+    A mode uncontrollable from ``u`` or unobservable from ``y`` (or pinned by the gain
+    structure) is an eigenvalue of the closed loop for every gain; if such a mode has
+    ``Re >= 0`` nothing stabilises. Shared means equal to ``1e-6`` relative at ``trials``
+    independent random gains (a necessary test, exact for such modes up to rounding).
+    """
+    rng = np.random.default_rng(0) if rng is None else rng
+    param = problem.parametrization
+    sets = []
+    for _ in range(trials):
+        th = 3.0 * rng.standard_normal(param.size)
+        try:
+            sets.append(np.linalg.eigvals(problem.closed_loop_matrix(param.gain(th))))
+        except Exception:  # noqa: BLE001 - an ill-posed draw: skip it
+            continue
+    if len(sets) < 2:
+        return []
+    out = []
+    for lam in sets[0]:
+        if lam.real >= 0 and all(np.min(np.abs(s - lam)) <= 1e-6 * max(1.0, abs(lam))
+                                 for s in sets[1:]):
+            out.append(complex(lam))
+    return out

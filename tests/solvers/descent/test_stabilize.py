@@ -57,5 +57,7 @@ def test_unstable_fixed_mode_reports_the_best_abscissa():
     res = stabilize(prob, seed=0, max_runs=3)
     assert not res.success and res.status == "no_stabilizing_gain"
     assert res.abscissa == pytest.approx(0.5, rel=1e-9)
+    assert res.fixed_modes and res.fixed_modes[0] == pytest.approx(0.5, rel=1e-9)
+    assert "fixed modes" in res.message
     out = lmi_sof.solve(prob, "newton")
     assert out.status == "no_stabilizing_gain" and not out.success
