@@ -46,27 +46,25 @@ def _no_disturbance(problem) -> str | None:
 
 
 def _finish(problem, frame, pol: Polished, *, info: dict, theta_start) -> SOFResult:
-    model = CostModel(problem)
-    pt = model.point_theta(pol.theta)
     status, message = pol.status, pol.message
-    G = problem.parametrization.gain(pol.theta) if pt.stable else None
+    stable = np.isfinite(pol.J)
+    G = problem.parametrization.gain(pol.theta) if stable else None
     cert, dec, lam = pol.certified, pol.decrement, pol.hess_min_eig
     info.update(certified_local_minimum=bool(cert), newton_decrement=dec,
                 hessian_min_eig=lam)
-    if pt.stable and cert:
+    if stable and cert:
         # a certified interior minimum: the infimum is attained there (locally)
-        info["infimum"] = {"not_attained": False, "kind": None, "value": float(pt.J)}
-    elif pt.stable:
+        info["infimum"] = {"not_attained": False, "kind": None, "value": float(pol.J)}
+    elif stable:
         steps = [h.get("step_norm") for h in pol.history[1:2]]
-        diag = diagnose(problem, pol.theta, J=pt.J, grad=model.grad(pt),
-                        theta_start=theta_start, first_step=steps[0] if steps else None)
+        diag = diagnose(problem, pol.theta, J=pol.J, grad=pol.jac, theta_start=theta_start,
+                        first_step=steps[0] if steps else None)
         info["infimum"] = {"not_attained": diag.not_attained, "kind": diag.kind,
                            "value": diag.value, **diag.details}
         if diag.not_attained:
             status, message = Status.INFIMUM_NOT_ATTAINED, f"{diag.message} ({message})"
     return frame.finish(G=G, status=status, message=message, nit=pol.nit, x=pol.theta,
-                        jac=model.grad(pt) if pt.stable else None, nfev=pol.nfev,
-                        nlyap=pol.nlyap, info=info, J=pol.J)
+                        jac=pol.jac, nfev=pol.nfev, nlyap=pol.nlyap, info=info, J=pol.J)
 
 
 def newton(problem, G0=None, *, frame, tol: float = 1e-8, maxiter: int = 100,

@@ -79,6 +79,7 @@ class Polished:
     certified: bool = False
     decrement: float = np.nan
     hess_min_eig: float = np.nan
+    jac: np.ndarray | None = None
 
 
 @dataclass
@@ -157,7 +158,8 @@ def polish(problem, theta0, *, label="", tol=1e-8, maxiter=100, delta=1e-12,
     return Polished(label=label, theta0=np.asarray(theta0, float), theta=out.theta,
                     J=float(out.point.J), status=out.status, message=out.message, nit=out.nit,
                     time=time.perf_counter() - t0, nlyap=model.nlyap, nfev=model.nfev,
-                    history=hist, certified=cert, decrement=dec, hess_min_eig=lam)
+                    history=hist, certified=cert, decrement=dec, hess_min_eig=lam,
+                    jac=model.grad(out.point) if out.point.stable else None)
 
 
 def _polish_job(problem, theta0, label, kw):
