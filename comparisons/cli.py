@@ -160,6 +160,10 @@ def _add_run_options(p: argparse.ArgumentParser, command: str) -> None:
                         "uncommitted edits the working tree holds; provenance says so")
     g.add_argument("--force", action="store_true",
                    help="re-run everything, ignoring stored rows (they are replaced)")
+    g.add_argument("--prune", action="store_true",
+                   help="afterwards drop the stored rows this configuration did not plan "
+                        "(other methods, cases, budgets, machines or code versions), so the "
+                        "table holds exactly this configuration")
     g.add_argument("--retry", default="", metavar="STATUSES",
                    help="comma-separated stored statuses to run again, e.g. timeout,error")
     g.add_argument("--code-version", default=None, metavar="TEXT",
@@ -250,7 +254,7 @@ def _config(args: argparse.Namespace, command: str) -> SweepConfig:
     cfg.threads, cfg.isolation = args.threads, args.isolation
     if args.memory is not None:
         cfg.memory = args.memory
-    cfg.force, cfg.code = args.force, args.code_version
+    cfg.force, cfg.code, cfg.prune = args.force, args.code_version, args.prune
     cfg.retry = tuple(s.strip() for s in args.retry.split(",") if s.strip())
     return cfg
 

@@ -362,6 +362,27 @@ class Store:
             for p in [*taken, *tr_files]:
                 p.unlink(missing_ok=True)
 
+    def prune(self, keep: set[str]) -> int:
+        """Drop the consolidated rows (and traces) whose key is not in ``keep``; their number.
+
+        Makes a table exactly one configuration (``--prune``): rows of other methods,
+        budgets, machines or code versions go.
+        """
+        self.consolidate()
+        with self.locked():
+            runs = self._load_table("runs")
+            if not len(runs):
+                return 0
+            mask = runs["key"].astype(str).isin(keep)
+            if mask.all():
+                return 0
+            self._write_table("runs", _order(runs[mask]))
+            traces = self._load_table("traces")
+            if len(traces):
+                self._write_table("traces", traces[traces["key"].astype(str).isin(keep)],
+                                  csv_too=False)
+            return int((~mask).sum())
+
     def _write_table(self, name: str, df: pd.DataFrame, csv_too: bool = True) -> None:
         df = df.reset_index(drop=True)
         wrote_parquet = False

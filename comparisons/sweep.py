@@ -107,6 +107,7 @@ class SweepConfig:
     retry: tuple[str, ...] = ()
     code: str | None = None
     memory: float | None = 8.0
+    prune: bool = False
 
 
 @dataclass
@@ -169,8 +170,11 @@ def check_config(cfg: SweepConfig) -> tuple[list[CaseSpec], list[MethodSpec]]:
 
 
 def plan(cfg: SweepConfig, store: Store, *, machine: str | None = None,
-         git: dict | None = None) -> tuple[list[RunTask], list[dict], int]:
+         git: dict | None = None, keys: set | None = None
+         ) -> tuple[list[RunTask], list[dict], int]:
     """Tasks to run, rows to record without running, and the number already stored.
+
+    ``keys``, when given, receives the key of every planned row (stored ones included).
 
     Raises
     ------
@@ -197,6 +201,8 @@ def plan(cfg: SweepConfig, store: Store, *, machine: str | None = None,
             for s in cfg.starts:
                 key = run_key(case.name, chash, mspec.label, s, cfg.seed, code,
                               timeout=cfg.timeout, machine=machine)
+                if keys is not None:
+                    keys.add(key)
                 if key in done:
                     already += 1
                     continue
@@ -268,8 +274,9 @@ def run_sweep(cfg: SweepConfig, *, quiet: bool = False, verbose: bool | None = N
     t0 = time.perf_counter()
     store = Store(Path(cfg.out) / cfg.table)
     env = environment()
+    planned: set[str] = set()
     tasks, direct, already = plan(cfg, store, machine=env["machine_fingerprint"],
-                                  git=env["git"])
+                                  git=env["git"], keys=planned)
     history = _history(store, cfg.out)
     prog = Progress(cfg.table, tasks, 1 if cfg.scheduler is None and cfg.jobs <= 1
                     else cfg.jobs, history=history, quiet=quiet, lines=verbose, stream=stream)
@@ -298,6 +305,10 @@ def run_sweep(cfg: SweepConfig, *, quiet: bool = False, verbose: bool | None = N
     finally:
         prog.close()
         store.consolidate()
+    if cfg.prune:
+        dropped = store.prune(planned)
+        if dropped and not quiet:
+            prog.emit(f"[{cfg.table}] pruned {dropped} stored rows outside this configuration")
     summary = SweepSummary(len(tasks) + len(direct) + already, already,
                            len(tasks) + len(direct), counts, time.perf_counter() - t0,
                            cfg.table, store.path, computed=len(tasks))

@@ -131,3 +131,15 @@ def test_main_publish_writes_the_reference_table(tmp_path, capsys, monkeypatch):
     assert (tmp_path / "ref" / "sweep" / "runs.csv").exists()
     assert main(["run", *argv]) == 0
     assert (tmp_path / "local" / "scratch" / "runs.csv").exists()
+
+
+def test_prune_keeps_exactly_the_configuration(tmp_path):
+    cfg = SweepConfig(cases=["HE1-lq"], methods=["newton", "bfgs"], starts=[0], timeout=5.0,
+                      out=str(tmp_path), table="t", code="test")
+    run_sweep(cfg, quiet=True)
+    st = Store(tmp_path / "t")
+    assert sorted(st.load_runs()["method"]) == ["bfgs", "newton"]
+    cfg.methods, cfg.prune = ["newton"], True
+    assert run_sweep(cfg, quiet=True).computed == 0  # newton resumed, bfgs pruned
+    runs, traces = st.load_runs(), st.load_traces()
+    assert list(runs["method"]) == ["newton"] and set(traces["key"]) == set(runs["key"])
