@@ -304,6 +304,14 @@ def write_report(out: Path) -> dict:
                {"method": "p-k k-scan, exact GAFs (no tracking, 20 m/s steps)", "loop": "open",
                 "V_flutter_m_s": np.inf if zmin_scan > 0 else np.nan, "f_Hz": np.nan,
                 "note": f"min damping ratio {zmin_scan:.3f}"}]
+    pk_cl = pk_flutter(m.structure, k=m.gafs.k, Qhh=Qhh, velocities=V, rho=RHO, b_ref=b_ref,
+                       G=G)
+    br_cl = pk_cl.flutter_branch()
+    fl_rows.append({"method": "p-k, exact GAFs (tracked from 5 m/s, servo states added)",
+                    "loop": "closed, Newton GLA gain", "V_flutter_m_s": pk_cl.flutter_speed(),
+                    "f_Hz": br_cl[1] if br_cl else np.nan,
+                    "note": f"branch {br_cl[0]} (its root joins heave/pitch)" if br_cl else
+                    f"min damping ratio {np.nanmin(pk_cl.damping):.3f}"})
     ss_variants = {"Roger 4 lags (default)": m, "Roger 8 lags": m_r8,
                    "minimum state 8 lags": m_ms, "quasi-steady": m_qs}
     for loop, gk in (("open", None), ("closed, Newton GLA gain", G)):
@@ -322,6 +330,9 @@ def write_report(out: Path) -> dict:
             fl_rows.append({"method": f"state space, {lab} ({mv.system.n} states)",
                             "loop": loop, "V_flutter_m_s": vf, "f_Hz": ff, "note": note})
     fl_sum = pd.DataFrame(fl_rows)
+    ev400 = state_space_roots(m.structure, m.fits["h"], m.fits["g"], velocity=400.0, rho=RHO,
+                              b_ref=b_ref, G=G, measurements=MEASUREMENTS)
+    n_weak = int(np.sum((ev400.real > -0.2) & (ev400.imag >= 0)))
     fl_sum.to_csv(out / "flutter_summary.csv", index=False)
     nums["flutter_open_pk"] = pk.flutter_speed()
     nums["flutter_api_open"] = m.flutter_speed()
@@ -399,7 +410,8 @@ def write_report(out: Path) -> dict:
         f"* States: design plant {m.n_states} (Roger 4 lags: {m.system.n} aeroelastic + "
         f"actuators, + {m.n_states - m.system.n} von Kármán/Padé); minimum state (8 lags) "
         f"{m_ms.system.n}; quasi-steady {m_qs.system.n}. Build from the npz: "
-        f"{nums['build_s']:.2f} s (first call, incl. loading).", "",
+        f"{nums['build_s']:.2f} s (first call, incl. loading, on a shared 2-core machine).",
+        "",
         "## Mode pairing by shape (`modal_frequencies.csv`, `all_modes.csv`)", "",
         "Each FE mode's strain energy (SE) is split by component and deformation type; each "
         "Table 2.2 description is read as a target share (equal shares for a mixed "
@@ -447,11 +459,13 @@ def write_report(out: Path) -> dict:
         "Loads (N m):", "", _md(gust_loads, ".3g"), "",
         "Sensors (m/s², rad/s):", "", _md(gust_sens, ".3g"), "",
         f"State space vs exact over all loads and sensors: max {nums['gust_ss_max_err_%']:.1f} %. "
-        "The quasi-steady variant (slope-matched: A1 = dQ/dp(0), so the rigid-body roots are "
-        "right; the least-squares A1 it had before made the short-period pair split into a "
-        "+0.48 1/s real root and its responses diverge) is stable; as in the thesis it is "
-        "fair for the long gust and does not recover the torsion of the short gust (no "
-        "Küssner/Wagner lag: the lift answers the gust at once).", "",
+        "The quasi-steady variant is stable now: its damping term is the exact low-frequency "
+        "slope A1 = dQ/dp(0) (the least-squares A1 over k <= 0.6 it had before misplaced the "
+        "pitch damping, the short-period pair split into a +0.48 1/s real root and its "
+        "responses diverged), and its gust forces are the steady (k = 0) ones with the exact "
+        "zone delays (a (w, w') polynomial made every short-gust peak worse). As in the "
+        "thesis it is fair for the long gust and does not recover the torsion of the short "
+        "gust: without the Küssner lag the gust lift answers at once.", "",
         "Load recovery, peaks of the exact-GAF response (N m): force summation (fs), mode "
         "displacement (md), mode acceleration (ma):", "", _md(rec, ".4g"), "",
         "## Torsion and bending stations (`torsion_axis.csv`)", "",
@@ -492,8 +506,10 @@ def write_report(out: Path) -> dict:
         _md(fl_sum, ".4g"), "",
         "Open loop the corrected model has no flutter up to 400 m/s, as the thesis finds up "
         "to 300 m/s. Closed loop, the GLA gain's elevator pitch-rate feedback destabilises "
-        "a ~2.6 Hz heave/pitch (rigid-body) root above 300 m/s; the elastic roots stay "
-        "stable (the former model's HT flutter dropped ~2 m/s with the gain).", "",
+        "a ~2.6 Hz heave/pitch (rigid-body) root above 300 m/s; at 400 m/s it is the only "
+        f"closed-loop root (Roger 4) with Re > -0.2 1/s ({n_weak} found), so the elastic "
+        "roots stay well damped (the former model's HT flutter dropped ~2 m/s with the "
+        "gain).", "",
         f"* p-k: zero-damping crossings {sorted(round(c, 1) for c in cross) or 'none'}; "
         f"smallest elastic damping ratio over 100–400 m/s {nums['min_zeta_pk']:.4f}.",
         f"* p-k with the raw FE frequencies (no modal update): "

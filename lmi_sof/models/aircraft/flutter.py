@@ -80,27 +80,78 @@ def flutter_crossings(V: np.ndarray, damping: np.ndarray) -> list[float]:
     return out
 
 
-def _pk_matrix(M, C, K, Qi, q, V, b, k):
+def _pk_matrix(M, C, K, Qi, q, V, b, k, fb=None):
+    """First-order p-k matrix at fixed ``k``; ``fb`` closes the loop (see :class:`_Feedback`)."""
     n = M.shape[0]
     Q = Qi(np.array([k]))[0]
     Keff = K - q * Q.real
     Ceff = C - q * (b / V) * Q.imag / k
     Minv = np.linalg.inv(M)
-    return np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ Keff, -Minv @ Ceff]])
+    if fb is None:
+        return np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ Keff, -Minv @ Ceff]])
+    # h'' = Hh h + Hv h' + Ha xa (servo positions push the surfaces through K_delta);
+    # y = [acc rows . h'', pitch rows . h'];  xa' = Aa xa + Ba u,  u = -G y
+    Hh, Hv, Ha = -Minv @ Keff, -Minv @ Ceff, Minv @ fb.Fa
+    na = fb.Aa.shape[0]
+    Cy = np.vstack([fb.Sacc @ np.hstack([Hh, Hv, Ha]),
+                    np.hstack([np.zeros((fb.Sp.shape[0], n)), fb.Sp, np.zeros((fb.Sp.shape[0],
+                                                                               na))])])
+    BG = fb.Ba @ fb.G @ Cy
+    top = np.hstack([np.zeros((n, n)), np.eye(n), np.zeros((n, na))])
+    return np.vstack([top, np.hstack([Hh, Hv, Ha]),
+                      np.hstack([np.zeros((na, 2 * n)), fb.Aa]) - BG])
+
+
+@dataclass(frozen=True)
+class _Feedback:
+    """Output feedback ``u = -G y`` through the servos for the p-k matrix.
+
+    ``y`` = the structure's accelerometers (``acc`` rows on h'') then the pitch rate
+    (``pitch`` row on h'), i.e. the order of the model's ``MEASUREMENTS``.
+    """
+
+    G: np.ndarray
+    Sacc: np.ndarray
+    Sp: np.ndarray
+    Fa: np.ndarray
+    Aa: np.ndarray
+    Ba: np.ndarray
+
+    @classmethod
+    def of(cls, struct: GeneralizedStructure, G: np.ndarray) -> _Feedback:
+        from .actuators import actuator_matrices
+
+        n, nm = struct.nh, struct.nh - 2
+        Sacc = np.zeros((struct.acc.shape[0], n))
+        Sacc[:, :nm] = struct.acc
+        Sp = np.zeros((1, n))
+        Sp[:, :nm] = struct.pitch
+        Aa, Ba = actuator_matrices(struct.actuators)
+        Fa = np.zeros((n, Aa.shape[0]))
+        for i, a in enumerate(struct.actuators):
+            Fa[nm + i, 2 * i] = a.k_hinge
+        G = np.asarray(G, float)
+        if G.shape != (Ba.shape[1], Sacc.shape[0] + 1):
+            from lmi_sof.errors import ShapeError
+
+            raise ShapeError("G", (Ba.shape[1], Sacc.shape[0] + 1), G.shape,
+                             "u = -G y on the accelerometers and the pitch rate")
+        return cls(G=G, Sacc=Sacc, Sp=Sp, Fa=Fa, Aa=Aa, Ba=Ba)
 
 
 def _mac(a, b):
     return abs(np.vdot(a, b)) ** 2 / (np.vdot(a, a).real * np.vdot(b, b).real)
 
 
-def _pk_root(M, C, K, Qi, q, V, b, lam_guess, vec_guess=None, tol=1e-7, max_iter=60):
+def _pk_root(M, C, K, Qi, q, V, b, lam_guess, vec_guess=None, tol=1e-7, max_iter=60,
+             fb=None):
     """p-k iteration for one branch; the root is picked by proximity and mode-shape MAC."""
     lam = complex(lam_guess)
     k = max(lam.imag * b / V, 1e-3)
     n = M.shape[0]
     vec = vec_guess
     for _ in range(max_iter):
-        ev, R = np.linalg.eig(_pk_matrix(M, C, K, Qi, q, V, b, k))
+        ev, R = np.linalg.eig(_pk_matrix(M, C, K, Qi, q, V, b, k, fb))
         up = ev.imag > 1e-6
         ev, R = ev[up], R[:n, up]
         if ev.size == 0:
@@ -121,7 +172,7 @@ def _pk_root(M, C, K, Qi, q, V, b, lam_guess, vec_guess=None, tol=1e-7, max_iter
 def pk_flutter(struct: GeneralizedStructure, *, k: np.ndarray, Qhh: np.ndarray,
                velocities: np.ndarray, rho: float, b_ref: float,
                skip: tuple[str, ...] = ("heave", "pitch"), v_start: float = 5.0,
-               n_ramp: int = 40) -> FlutterResult:
+               n_ramp: int = 40, G: np.ndarray | None = None) -> FlutterResult:
     """Track the structural roots over ``velocities`` with the p-k method.
 
     Parameters
@@ -138,8 +189,12 @@ def pk_flutter(struct: GeneralizedStructure, *, k: np.ndarray, Qhh: np.ndarray,
     v_start, n_ramp : float, int
         The branches start from the in-vacuo roots at ``v_start`` and are continued over
         ``n_ramp`` geometric steps up to ``velocities[0]`` (not reported).
+    G : (2, ns + 1) array, optional
+        Close ``u = -G y`` through the servos, ``y`` = the structure's accelerometers and the
+        pitch rate; the servo states join the p-k matrix (the structural roots are tracked).
     """
     Qi = GafInterpolant(k, Qhh)
+    fb = None if G is None else _Feedback.of(struct, G)
     names = [c for c in struct.coord_names if c not in skip]
     idx = [struct.coord_names.index(c) for c in names]
     w_prev = np.sqrt(np.diag(struct.K)[idx] / np.diag(struct.M)[idx])
@@ -155,7 +210,7 @@ def pk_flutter(struct: GeneralizedStructure, *, k: np.ndarray, Qhh: np.ndarray,
         q = 0.5 * rho * V ** 2
         for j in range(len(names)):
             lam, vec = _pk_root(struct.M, struct.C, struct.K, Qi, q, V, b_ref, lam_prev[j],
-                                vec_prev[j])
+                                vec_prev[j], fb=fb)
             if np.isfinite(lam.real):
                 lam_prev[j], vec_prev[j] = lam, vec
                 if iv >= len(ramp):

@@ -227,8 +227,8 @@ class AircraftModel:
         method : {"state_space", "pk"}
             ``"state_space"``: first speed where an eigenvalue of this model's rational state
             space (open or closed loop) crosses into the right half plane (grid ``dv``, then
-            bisection to 0.05 m/s). ``"pk"``: p-k on the exact interpolated GAFs (open loop
-            only), elastic roots tracked from 5 m/s.
+            bisection to 0.05 m/s). ``"pk"``: p-k on the exact interpolated GAFs, elastic
+            roots tracked from 5 m/s (with ``G`` the servo states join the p-k matrix).
         v_min, v_max, dv : float
             Scanned speed range and grid (m/s).
         rho : float, optional
@@ -242,7 +242,7 @@ class AircraftModel:
         Raises
         ------
         GustParameterError
-            Bad range or method, or a gain with the p-k method.
+            Bad range or method.
         ShapeError
             ``G`` is not (2, 6).
         """
@@ -259,13 +259,10 @@ class AircraftModel:
                 v_grid=grid, G=G, measurements=MEASUREMENTS if G is not None else None)[0]
         if method != "pk":
             raise GustParameterError(f"method must be 'state_space' or 'pk', got {method!r}")
-        if G is not None:
-            raise GustParameterError("the p-k method is open loop only; use "
-                                     "method='state_space' with a gain")
         im = self.gafs.at_mach(self.mach)
         Qhh = self.gafs.Qhh[im][:, self.keep][:, :, self.keep]
         return pk_flutter(self.structure, k=self.gafs.k, Qhh=Qhh, velocities=grid, rho=rho,
-                          b_ref=self.gafs.b_ref).flutter_speed()
+                          b_ref=self.gafs.b_ref, G=G).flutter_speed()
 
     def gust_response_frequency_domain(self, gust_length: float, amplitude: float = 1.0,
                                        t_end: float | None = None, *, dt: float = 0.002,
@@ -404,9 +401,9 @@ def _fits(gafs: GAFSet, im: int, keep: np.ndarray, *, aero: str, n_lags: int,
     else:
         raise GustParameterError(f"aero must be roger, minimum_state or quasi_steady: {aero!r}")
     if aero == "quasi_steady":
-        # (w, w') only: the von Kármán filter gives w' but not w''
-        fg = [fit_quasi_steady(Qg[:, :, z:z + 1], k, k_max=k_qs, n_poly=2)
-              for z in range(Qg.shape[2])]
+        # steady gust forces with the exact zone delays: a polynomial in p cannot follow the
+        # gust-lift build-up (Kussner) and a (w, w') term made every short-gust peak worse
+        fg = [fit_quasi_steady(Qg[:, :, z:z + 1], k, n_poly=1) for z in range(Qg.shape[2])]
     elif gust_poly == 1 and gust_fit == "delayed":
         # the whole gust column (all receiving panels, gust reference x0) as one rational term
         # per gust input, each with its exact zone delay: the HT forces have an undelayed part

@@ -164,8 +164,8 @@ def fit_quasi_steady(Q: np.ndarray, k: np.ndarray, *, k_max: float | np.ndarray 
     k_max : float or (cols,) array
         Highest reduced frequency fitted, one value or one per column (the thesis fits each
         column up to the reduced frequency of its own mode).
-    n_poly : {2, 3}
-        Terms kept (2: no apparent-mass term).
+    n_poly : {1, 2, 3}
+        Terms kept (2: no apparent-mass term; 1: the steady value only).
     match_slope : bool
         Impose ``A1 = dQ/dp(0)`` exactly.
     """
@@ -179,6 +179,8 @@ def fit_quasi_steady(Q: np.ndarray, k: np.ndarray, *, k_max: float | np.ndarray 
         if not np.any(sel):
             sel = k == k[k > 0].min()
         p = 1j * k[sel]
+        if n_poly == 1:
+            continue
         if match_slope:
             X[0, :, c] = S[:, c]
             if n_poly >= 3:

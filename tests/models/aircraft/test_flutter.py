@@ -101,12 +101,44 @@ def test_flutter_speed_closed_loop_zero_gain_is_open_loop(setup):
     assert np.abs(np.sort_complex(ev_g) - np.sort_complex(ev_open)).max() > 1e-3
 
 
+def test_pk_closed_loop_zero_gain_is_open_loop_and_matches_state_space(setup):
+    m, Qhh, pk = setup
+    g = m.gafs
+    V = pk.velocity[::6]
+    G0 = np.zeros((2, len(MEASUREMENTS)))
+    pz = pk_flutter(m.structure, k=g.k, Qhh=Qhh, velocities=V, rho=RHO, b_ref=g.b_ref, G=G0)
+    # same roots up to the p-k convergence tolerance (k to 1e-7)
+    assert np.allclose(pz.freq_hz, pk.freq_hz[::6], rtol=1e-6)
+    assert np.allclose(pz.damping, pk.damping[::6], atol=1e-6)
+    # a real gain: the closed-loop p-k roots are the closed-loop state-space roots
+    G = G0.copy()
+    G[1, MEASUREMENTS.index("pitch_rate")] = -0.5
+    G[0, MEASUREMENTS.index("az_wing_tip")] = 0.004
+    v = 280.0
+    pg = pk_flutter(m.structure, k=g.k, Qhh=Qhh, velocities=np.array([v]), rho=RHO,
+                    b_ref=g.b_ref, G=G)
+    ev = state_space_roots(m.structure, m.fits["h"], m.fits["g"], velocity=v, rho=RHO,
+                           b_ref=g.b_ref, G=G, measurements=MEASUREMENTS)
+    ev = ev[ev.imag > 2 * np.pi * 2.0]
+    zs = -ev.real / np.abs(ev)
+    moved = 0
+    for j, name in enumerate(pg.names):
+        f, z = pg.freq_hz[0, j], pg.damping[0, j]
+        if not 2.0 < f < 20.0:
+            continue
+        c = int(np.argmin(np.abs(ev.imag / (2 * np.pi) - f) / f + np.abs(zs - z)))
+        assert abs(ev[c].imag / (2 * np.pi) / f - 1) < 0.03, name
+        assert abs(zs[c] - z) < 0.01 + 0.1 * abs(z), (name, zs[c], z)
+        moved += abs(z - pk.damping[int(np.argmin(np.abs(pk.velocity - v))), j]) > 1e-3
+    assert moved > 0
+
+
 def test_flutter_speed_bad_input(setup):
     m, _, _ = setup
     with pytest.raises(ShapeError):
         m.flutter_speed(G=np.zeros((3, 3)))
-    with pytest.raises(GustParameterError):
-        m.flutter_speed(G=np.zeros((2, 6)), method="pk")
+    with pytest.raises(ShapeError):
+        m.flutter_speed(G=np.zeros((2, 5)), method="pk")
     with pytest.raises(GustParameterError):
         m.flutter_speed(v_min=300.0, v_max=200.0)
 
