@@ -19,6 +19,7 @@ from .common import start_parameters
 from .continuation import weight_continuation
 from .infimum import diagnose
 from .search import Polished, polish, search
+from .stabilize import stabilize
 
 __all__ = ["newton"]
 
@@ -122,12 +123,10 @@ def newton(problem, G0=None, *, frame, tol: float = 1e-8, maxiter: int = 100,
     info: dict = {}
     if G0 is not None or continuation == "weight":
         if G0 is not None:
-            theta0, init = start_parameters(problem, G0)
+            theta0, _ = start_parameters(problem, G0)
             info.update(continuation=[], continuation_iterations=0, continuation_message="G0")
             label = "G0"
         else:
-            from .stabilize import stabilize
-
             st = stabilize(problem, time_limit=frame.remaining(), seed=seed)
             info.update(continuation=st.continuation_stages, continuation_iterations=st.nit,
                         continuation_message=st.message, stabilization_method=st.method)
@@ -154,8 +153,6 @@ def newton(problem, G0=None, *, frame, tol: float = 1e-8, maxiter: int = 100,
 
     why_zero = _no_disturbance(problem)
     if why_zero is not None:
-        from .stabilize import stabilize
-
         st = stabilize(problem, time_limit=frame.remaining(), seed=seed)
         info.update(continuation=st.continuation_stages, continuation_iterations=st.nit,
                     continuation_message=st.message, stabilization_method=st.method,
