@@ -35,6 +35,67 @@ EIGEN_MAX_COND = 1e3
 EIGEN_MIN_N = 30
 
 
+# above this size the triangular Sylvester solves use the recursive blocked algorithm
+# (level-3 BLAS); LAPACK's dtrsyl is level 2 and at n = 1000 costs almost a Schur form
+BLOCKED_MIN_N = 128
+_LEAF = 64
+
+
+def _trsyl_leaf(A, B, C, trana, tranb):
+    """``op(A) X + X op(B) = C`` by LAPACK ``dtrsyl`` (quasi-triangular ``A``, ``B``)."""
+    X, scale, info = dtrsyl(A, B, C, trana=trana, tranb=tranb, isgn=1)
+    if info < 0:
+        raise ValueError(f"dtrsyl argument {-info} is illegal")
+    # info == 1: eigenvalues of A and -B nearly collide (a matrix close to the imaginary
+    # axis); the perturbed solution is still returned, the caller checks stability
+    return X / scale if scale != 1.0 else X
+
+
+def _split(T: np.ndarray) -> int:
+    """Middle index of a quasi-triangular ``T`` that does not cut a 2x2 block."""
+    k = T.shape[0] // 2
+    if T[k, k - 1] != 0.0:
+        k += 1
+    return k
+
+
+def _trsyl_blocked(A, B, C, trana, tranb):
+    """Recursive blocked Bartels-Stewart for ``op(A) X + X op(B) = C`` (Jonsson & Kagstrom).
+
+    Splits the larger of ``A``, ``B`` in two (never inside a 2x2 block), solves the two
+    half-size equations in the order the triangular coupling allows and updates the
+    right-hand side by a matrix product; ``dtrsyl`` at the leaves. Supports
+    ``(trana, tranb) = ("T", "N")`` (``A'X + XA``) and ``("N", "T")`` (``AX + XA'``).
+    """
+    m, n = C.shape
+    if max(m, n) <= _LEAF or min(m, n) == 0:
+        return _trsyl_leaf(A, B, C, trana, tranb)
+    X = np.empty_like(C)
+    if m >= n:
+        k = _split(A)
+        if k >= m:
+            return _trsyl_leaf(A, B, C, trana, tranb)
+        A11, A12, A22 = A[:k, :k], A[:k, k:], A[k:, k:]
+        if trana == "T":  # rows 1 first: A11' X1 + X1 op(B) = C1
+            X[:k] = _trsyl_blocked(A11, B, C[:k], trana, tranb)
+            X[k:] = _trsyl_blocked(A22, B, C[k:] - A12.T @ X[:k], trana, tranb)
+        else:  # rows 2 first: A22 X2 + X2 op(B) = C2
+            X[k:] = _trsyl_blocked(A22, B, C[k:], trana, tranb)
+            X[:k] = _trsyl_blocked(A11, B, C[:k] - A12 @ X[k:], trana, tranb)
+    else:
+        k = _split(B)
+        if k >= n:
+            return _trsyl_leaf(A, B, C, trana, tranb)
+        B11, B12, B22 = B[:k, :k], B[:k, k:], B[k:, k:]
+        if tranb == "N":  # columns 1 first: op(A) X1 + X1 B11 = C1
+            X[:, :k] = _trsyl_blocked(A, B11, C[:, :k], trana, tranb)
+            X[:, k:] = _trsyl_blocked(A, B22, C[:, k:] - X[:, :k] @ B12, trana, tranb)
+        else:  # columns 2 first: op(A) X2 + X2 B22' = C2
+            X[:, k:] = _trsyl_blocked(A, B22, C[:, k:], trana, tranb)
+            X[:, :k] = _trsyl_blocked(A, B11, C[:, :k] - X[:, k:] @ B12.T, trana, tranb)
+    return X
+
+
 class SchurLyapunov:
     """Real Schur form of ``A`` and the continuous Lyapunov solves it enables.
 
@@ -82,15 +143,10 @@ class SchurLyapunov:
         return self.Z @ Mt @ self.Z.T
 
     def _trsyl(self, rhs: np.ndarray, trana: str, tranb: str) -> np.ndarray:
-        X, scale, info = dtrsyl(self.T, self.T, rhs, trana=trana, tranb=tranb, isgn=1)
         self.nsolve += 1
-        if info < 0:
-            raise ValueError(f"dtrsyl argument {-info} is illegal")
-        # info == 1: eigenvalues of T and -T nearly collide (A close to the imaginary
-        # axis); the perturbed solution is still returned, the caller checks stability
-        if scale != 1.0:
-            X = X / scale
-        return X
+        if self.T.shape[0] > BLOCKED_MIN_N:
+            return _trsyl_blocked(self.T, self.T, rhs, trana, tranb)
+        return _trsyl_leaf(self.T, self.T, rhs, trana, tranb)
 
     def solve_observability_schur(self, Qt: np.ndarray) -> np.ndarray:
         """In Schur coordinates: ``T' X + X T + Qt = 0``."""

@@ -57,3 +57,18 @@ def test_jordan_block_takes_the_schur_path():
     X = fac.solve_observability(np.eye(n))
     np.testing.assert_allclose(X, solve_continuous_lyapunov(A.T, -np.eye(n)), rtol=1e-9,
                                atol=1e-9)
+
+
+def test_blocked_triangular_solves_match_scipy_above_the_blocking_size():
+    from lmi_sof.lyapunov import BLOCKED_MIN_N
+
+    rng = np.random.default_rng(2)
+    n = BLOCKED_MIN_N + 37  # odd split points, many 2x2 blocks (complex pairs)
+    A = rng.standard_normal((n, n)) / np.sqrt(n) - 1.2 * np.eye(n)
+    assert np.sum(np.abs(np.linalg.eigvals(A).imag) > 0) > 10
+    Q = rng.standard_normal((n, n))
+    Q = Q @ Q.T
+    lyap = SchurLyapunov(A)
+    for got, ref in [(lyap.solve_observability(Q), solve_continuous_lyapunov(A.T, -Q)),
+                     (lyap.solve_controllability(Q), solve_continuous_lyapunov(A, -Q))]:
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-10 * np.abs(ref).max())
