@@ -36,6 +36,7 @@ from scipy.optimize import minimize  # noqa: E402
 
 import lmi_sof  # noqa: E402
 from lmi_sof.cost import CostModel  # noqa: E402
+from lmi_sof.lyapunov import EigenLyapunov  # noqa: E402
 
 
 def scipy_lyapunov_cost(prob):
@@ -114,14 +115,16 @@ def run(n: int, m: int, p: int, seed: int, repeat: int, *, bfgs_cap: float | Non
     res = lmi_sof.solve(prob, "newton", G0=G0)
     t_newton, cpu_newton = time.perf_counter() - t0, time.process_time() - c0
     r_eig, t_schur, kind = iteration_ratio(prob, res.G, "auto", repeat)
+    kappa = EigenLyapunov(prob.closed_loop_matrix(res.G)).cond
     r_schur, _, _ = iteration_ratio(prob, res.G, "schur", max(3, repeat // 3))
     limit = None if bfgs_cap is None else bfgs_cap * t_newton
     t0, c0 = time.perf_counter(), time.process_time()
     bf = lmi_sof.solve(prob, "bfgs", G0=G0, time_limit=limit)
     t_bfgs, cpu_bfgs = time.perf_counter() - t0, time.process_time() - c0
     row = {"case": f"random n={n}", "n": n, "mp": m * p, "seed": seed,
-           "path": kind, "newton_iterations": res.nit, "newton_status": str(res.status),
-           "t_newton_s": t_newton, "t_newton_cpu_s": cpu_newton, "t_schur_s": t_schur,
+           "path": kind, "kappa_V": kappa, "newton_iterations": res.nit,
+           "newton_status": str(res.status), "t_newton_s": t_newton,
+           "t_newton_cpu_s": cpu_newton, "t_schur_s": t_schur,
            "iteration_over_schur": r_eig, "iteration_over_schur_schur_path": r_schur,
            "bfgs_iterations": bf.nit, "bfgs_status": str(bf.status), "t_bfgs_s": t_bfgs,
            "bfgs_over_newton": t_bfgs / t_newton, "t_bfgs_cpu_s": cpu_bfgs,
@@ -159,13 +162,13 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     rows = [run(args.n, args.m, args.p, s, args.repeat) for s in args.seeds]
     if args.large:
-        rows.append(run(args.large, args.m, args.p, 0, 3, bfgs_cap=5.0, plain=False))
+        rows.append(run(args.large, args.m, args.p, 0, 3, bfgs_cap=3.0, plain=False))
     if not args.no_nn18:
         rows.append(nn18_row())
     df = pd.DataFrame(rows)
     args.out.mkdir(parents=True, exist_ok=True)
     df.to_csv(args.out / "newton_speed.csv", index=False)
-    cols = ["case", "n", "mp", "seed", "path", "newton_iterations", "t_newton_s",
+    cols = ["case", "n", "mp", "seed", "path", "kappa_V", "newton_iterations", "t_newton_s",
             "t_newton_cpu_s", "t_schur_s",
             "iteration_over_schur", "iteration_over_schur_schur_path", "bfgs_iterations",
             "bfgs_status", "t_bfgs_s", "bfgs_over_newton", "bfgs_over_newton_cpu",
@@ -192,9 +195,11 @@ def main(argv=None) -> None:
             ""]
     if args.large:
         big = df[df.n == args.large].iloc[0]
-        text.append(f"- n = {args.large}: Newton {big.t_newton_s:.1f} s in "
+        text.append(f"- n = {args.large}: Newton {big.t_newton_s:.1f} s wall, "
+                    f"{big.t_newton_cpu_s:.1f} s CPU in "
                     f"{big.newton_iterations} iterations ({big.iteration_over_schur:.2f} Schur "
-                    f"per iteration); BFGS (same gradient, capped at 5x Newton's time) "
+                    f"per iteration on the {big.path} path: κ(V) = {big.kappa_V:.3g} against "
+                    "the eigen path's limit 1e3); BFGS (same gradient, capped at 3x Newton's time) "
                     f"{big.bfgs_status} after {big.bfgs_iterations} iterations")
     if not args.no_nn18:
         nn = df[df.case.str.startswith("COMPleib")].iloc[0]
