@@ -122,7 +122,8 @@ class Stiffness:
     """Stiffness parameters tuned against Table 2.2 (SI units, N m^2).
 
     Wing: ``EI_flap(y) = ei_wing (c/c_r)^n_wing``, ``EI_inplane = ei_wing_inplane (c/c_r)^n_wing``,
-    ``GJ = gj_wing (c/c_r)^4``. Fuselage EI forward/aft of the wing; HT ``EI, GJ ∝ (c/c_r)^3``.
+    ``GJ = gj_wing (c/c_r)^4``. Fuselage EI forward/aft of the wing; HT ``EI, GJ ∝ (c/c_r)^3``
+    (``gj_ht`` is set by :func:`tie_ht_torsion` in the tuning, not fitted).
     """
 
     ei_wing: float = 9.0e8

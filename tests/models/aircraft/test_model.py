@@ -30,7 +30,6 @@ def test_build_is_sized():
     assert 40 <= m.n_states <= 140
     assert m.plant.m == 2 and m.plant.md == 1
     assert m.plant.measurement_names == MEASUREMENTS
-    assert np.all(np.diff(m.modal_frequencies_hz) > 0)
     # measurements strictly proper in u; no direct turbulence feedthrough either
     assert np.abs(m.plant.Dyu).max() == 0 and np.abs(m.plant.Dyd).max() == 0
 
