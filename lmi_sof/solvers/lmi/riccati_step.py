@@ -208,11 +208,14 @@ class RiccatiConvexStep:
             if not np.all(np.isfinite(Dn)):
                 return None, None, it
             D = Dn
+            if res <= NK_RTOL * scale:
+                # converged from a stabilising start: the stabilising solution. The
+                # factorisation of Ã = A_cl + S D- is made only if the point is used
+                # (gradient, Hessian): a rejected line-search trial does not pay for it
+                return D, None, it
             lyap = self._schur(Acl + self.S @ D)
             if not lyap.is_stable:
                 return None, None, it
-            if res <= NK_RTOL * scale:
-                return D, lyap, it
         return None, None, NK_MAXIT
 
     def evaluate(self, theta: np.ndarray, D0: np.ndarray | None = None) -> StepPoint:
@@ -243,7 +246,15 @@ class RiccatiConvexStep:
         return StepPoint(theta, G, True, phi, D=D, P=P, lyap=lyap, nk_iterations=it)
 
     # ------------------------------------------------------------ derivatives
+    def _factor(self, pt: StepPoint):
+        """The factorisation of ``Ã = A_cl + S D-`` at ``pt`` (made on first use)."""
+        if pt.lyap is None:
+            Acl, _ = self.closed_loop(pt.G)
+            pt.lyap = self._schur(Acl + self.S @ pt.D)
+        return pt.lyap
+
     def _adjoint(self, pt: StepPoint) -> tuple[np.ndarray, np.ndarray]:
+        self._factor(pt)
         if pt._L is None:
             sd = self.sd
             pt._L = pt.lyap.solve_controllability(self.W3)
@@ -265,7 +276,7 @@ class RiccatiConvexStep:
         The right-hand sides have rank ``<= 2 min(m, p)``: in eigen-coordinates each
         direction costs ``O(m n^2)`` instead of a dense ``O(n^3)`` solve.
         """
-        sd, lyap, k = self.sd, pt.lyap, self.sd.k
+        sd, lyap, k = self.sd, self._factor(pt), self.sd.k
         V = np.empty((k, sd.m, sd.n))
         if isinstance(lyap, EigenLyapunov):
             Vv, Wv = lyap.V, lyap.W
