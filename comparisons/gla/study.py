@@ -369,6 +369,37 @@ def plot_map(df: pd.DataFrame, path: Path):
     plt.close(fig)
 
 
+def robust_multipoint(pts, G_start, rho0: float, *, machs, q_check: float,
+                      growth: float = 1.6, max_steps: int = 6) -> dict:
+    """Multi-point Newton with the effort weight raised until the limits hold at the
+    highest dynamic pressure of the map (where the surface rates are largest) for every Mach."""
+    from lmi_sof.gla.gusts import REGIONAL_MASS, RHO0, discrete_gust_set
+
+    checks = []
+    for M in machs:
+        m = lmi_sof.models.aircraft(mach=M, q=q_check)
+        if m.rho <= RHO0:
+            sysm = m.gla_system("wing_cg_accel_q")
+            checks.append((m, discrete_gust_set(altitude=sysm.flight.altitude,
+                                                mass=REGIONAL_MASS, n=8)))
+    rho, G, steps = rho0, G_start, []
+    for _ in range(max_steps):
+        probs = [lmi_sof.models.aircraft(mach=M, q=q).gla_problem(rho=rho) for M, q in pts]
+        res = multipoint_newton(probs, G)
+        G = res.G
+        evs = [m.evaluate(G, gusts=g) for m, g in checks]
+        ok = all(e.within_limits for e in evs)
+        worst = max(_max_ratio(e, "rate", "peak") for e in evs)
+        steps.append({"rho": rho, "status": res.status.value, "nit": res.nit,
+                      "worst_peak_rate/limit": worst, "ok": ok})
+        print(f"  robust rho={rho:.4g}: {res.status.value}, worst rate/limit {worst:.2f}",
+              flush=True)
+        if ok:
+            break
+        rho *= growth
+    return {"rho": rho, "G": G, "steps": pd.DataFrame(steps), "ok": ok}
+
+
 # ------------------------------------------------------------------ main
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -448,10 +479,15 @@ def main(argv=None) -> int:
                              "J_own_optimum": own_J})
     mp_table.to_csv(out / "multipoint.csv", index=False)
     np.savetxt(out / "gain_regional_multipoint.txt", mp_res.G)
-    print("off-design map", flush=True)
     machs, qs = (MACHS[::3], QS[::2]) if args.quick else (MACHS, QS)
-    omap = off_design_map({"nominal": G_nom, "multi-point": mp_res.G}, machs, qs,
+    robust = robust_multipoint(pts, G_nom, rho_sel, machs=machs, q_check=max(qs))
+    np.savetxt(out / "gain_regional_robust.txt", robust["G"],
+               header=f"multi-point design at rho = {robust['rho']:.4g}")
+    print("off-design map", flush=True)
+    omap = off_design_map({"nominal": G_nom, "multi-point": mp_res.G,
+                           "robust multi-point": robust["G"]}, machs, qs,
                           n_gusts=5 if args.quick else 8)
+    robust["map"] = omap
     omap.to_csv(out / "off_design_map.csv", index=False)
     plot_map(omap, out / "off_design_map.png")
     # flutter speed with the nominal gain where the model provides it
@@ -464,8 +500,8 @@ def main(argv=None) -> int:
             flutter = {"open loop": m0.flutter_speed(dv=20.0),
                        "nominal gain (sensor filters omitted)": m0.flutter_speed(
                            G=gain_on_raw_measurements(regional.system, G_nom), dv=20.0),
-                       "multi-point gain (sensor filters omitted)": m0.flutter_speed(
-                           G=gain_on_raw_measurements(regional.system, mp_res.G), dv=20.0)}
+                       "robust multi-point gain (sensor filters omitted)": m0.flutter_speed(
+                           G=gain_on_raw_measurements(regional.system, robust["G"]), dv=20.0)}
         except Exception as exc:
             flutter = {"error": repr(exc)}
     # algorithm table
@@ -475,13 +511,13 @@ def main(argv=None) -> int:
         print(f"algorithms {key}", flush=True)
         algo[key] = algorithm_table(ac, rho, ilmi_limit=args.ilmi_limit)
         algo[key].to_csv(out / f"algorithms_{key}.csv", index=False)
-    write_readme(out, designs, report, mp_table, mp_res, omap, algo, flutter,
+    write_readme(out, designs, report, mp_table, mp_res, robust, algo, flutter,
                  time.perf_counter() - t_start, quick=args.quick)
     print(f"wrote {out / 'README.md'} in {time.perf_counter() - t_start:.0f} s")
     return 0
 
 
-def write_readme(out, designs, report, mp_table, mp_res, omap, algo, flutter, elapsed, *,
+def write_readme(out, designs, report, mp_table, mp_res, robust, algo, flutter, elapsed, *,
                  quick):
     from lmi_sof.gla import crm_benchmark, regional
 
@@ -552,6 +588,12 @@ def write_readme(out, designs, report, mp_table, mp_res, omap, algo, flutter, el
              f"its own CS-25 intensity), from the nominal gain: {mp_res.status.value} in "
              f"{mp_res.nit} iterations, {mp_res.time:.1f} s.\n")
     L.append(_md(mp_table, ".5g") + "\n")
+    L.append(f"**Robust multi-point design**: the same multi-point Newton with the effort "
+             f"weight raised by 1.6x until every limit holds at the map's highest dynamic "
+             f"pressure for every Mach (where the rates are largest): rho = {robust['rho']:.4g}"
+             f" ({'limits met' if robust['ok'] else 'limits NOT met after the last step'}).\n")
+    L.append(_md(robust["steps"], ".4g") + "\n")
+    omap = robust["map"]
     st = omap.dropna(subset=["gain"])
     for lab in st["gain"].unique():
         d = st[st["gain"] == lab]
