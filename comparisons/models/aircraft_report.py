@@ -147,6 +147,35 @@ def _dominant_states(m, velocity: float, G) -> str:
     return ", ".join(f"{names[i][2:]} {v[i] / v[top[0]]:.2f}" for i in top)
 
 
+def _fd_restrained(m, Lg: float, dt: float = 0.002, t_pad: float = 30.0) -> dict:
+    """Exact-GAF WRBM/WRTM with the rigid-body coordinates (heave, pitch) removed.
+
+    Bounds how much of the long-gust response is the free aircraft's plunge and pitch.
+    """
+    from lmi_sof.models.aircraft.gust import one_minus_cosine
+
+    g = m.gafs
+    im = g.at_mach(m.mach)
+    keep = m.keep
+    st = m.structure
+    sel = np.arange(2, st.nh)
+    st2 = replace(st, M=st.M[np.ix_(sel, sel)], C=st.C[np.ix_(sel, sel)],
+                  K=st.K[np.ix_(sel, sel)], coord_names=st.coord_names[2:], acc=st.acc[:, 2:],
+                  pitch=st.pitch[:, 2:], inertial=st.inertial[:, 2:],
+                  mode_displacement=st.mode_displacement[:, 2:])
+    t_end = 1.0 + 7.0 * Lg / m.velocity
+    N = int(np.ceil((t_end + t_pad) / dt))
+    N += N % 2
+    w = one_minus_cosine(np.arange(N) * dt, gust_length=Lg, velocity=m.velocity)[0]
+    res = frequency_domain_gust_response(
+        st2, k=g.k, Qhh=g.Qhh[im][:, keep][:, :, keep][:, sel][:, :, sel],
+        Qhg=g.Qhg[im][:, keep][:, sel], QLh=g.QLh[im][:, :2][:, :, keep][:, :, sel],
+        QLg=g.QLg[im][:, :2], zone_delays=m.zone_delays, gust=w, dt=dt, velocity=m.velocity,
+        q_dyn=m.q_dyn, b_ref=g.b_ref)
+    n = int(round(t_end / dt)) + 1
+    return {key: res.signals[key][:n] for key in LOADS}
+
+
 def write_report(out: Path) -> dict:
     """Compute everything and write ``out``; returns the headline numbers."""
     out.mkdir(parents=True, exist_ok=True)
@@ -258,6 +287,10 @@ def write_report(out: Path) -> dict:
         row = {"L_g_m": Lg, "WRBM_peak": _peak(wr), "WRBM_min": float(wr.min()),
                "WRBM_peak_at_y0": _peak(wr[:n] + GRA.y_root_station * sh["WRSF"][:n]),
                "WRBM_thesis_peak": THESIS_WRBM_PEAK[Lg]}
+        rr = _fd_restrained(m, Lg)
+        row["WRBM_peak_restrained"] = _peak(rr["WRBM"])
+        row["WRBM_min_restrained"] = float(np.min(rr["WRBM"]))
+        row["WRTM_peak_restrained"] = _peak(rr["WRTM"])
         c_root = float(GRA.wing.chord(GRA.y_root_station))
         for frac in (0.25, 0.30, 0.35, 0.40, 0.45, 0.50):
             dx = (frac - GRA.wing.x_ea_frac) * c_root
@@ -494,8 +527,14 @@ def write_report(out: Path) -> dict:
         f"{(ax_rows[2]['WRBM_peak'] / THESIS_WRBM_PEAK[220] - 1) * 100:.0f} % and the "
         f"negative swing ({ax_rows[2]['WRBM_min']:.3g} N m) smaller than the thesis' figure "
         "(its axis spans -1.5e5..1e5). The long gust is governed by the rigid-body plunge "
-        "and pitch of the free aircraft (no gravity), whose mass, pitch inertia and tail arm "
-        "are assumptions of the stick; the difference is stated, its cause not isolated.", "",
+        "and pitch of the free aircraft (no gravity): with heave and pitch removed "
+        "(`*_restrained` columns) the 220 m peak is "
+        f"{ax_rows[2]['WRBM_peak_restrained']:.3g} N m and the negative swing vanishes "
+        f"({ax_rows[2]['WRBM_min_restrained']:.3g}); the thesis' figure lies between the free "
+        "and the restrained response, i.e. its aircraft alleviates the long gust by its own "
+        "motion less than this one. The mass, pitch inertia and tail arm behind that motion "
+        "are assumptions of the stick (assumption table); the difference is stated, not "
+        "resolved.", "",
         "## Flutter (`flutter_vg_vf.png`, `flutter_pk.csv`, `flutter_summary.csv`)", "",
         f"M 0.71 fixed (non-matched), rho 0.53 kg/m^3, V = 100–400 m/s (the thesis' "
         f"conditions, which show no flutter up to 300 m/s). Closed loop: u = -G y with the "
