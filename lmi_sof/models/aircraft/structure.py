@@ -31,7 +31,8 @@ __all__ = [
     "TARGETS", "TARGETS_HZ", "TargetMode", "ENERGY_CLASSES", "MassBudget", "Stiffness",
     "BeamModel", "ModalModel", "build_beam_model", "modal_analysis", "tune_stiffness",
     "classify_modes", "TunedStructure", "assign_targets", "shape_overlap", "tie_ht_torsion",
-    "kinetic_energy_shares", "TUNED_STIFFNESS", "TUNED_MASSES",
+    "strain_energy_shares", "kinetic_energy_shares", "pairing_cost", "TUNED_STIFFNESS",
+    "TUNED_MASSES",
 ]
 
 #: Strain-energy classes of :func:`strain_energy_shares` (component, deformation type). Axial
@@ -426,8 +427,6 @@ def strain_energy_shares(model: BeamModel, phi_full: np.ndarray) -> np.ndarray:
             E[:, _CLASS_OF[(e["comp"], key)]] += 0.5 * np.einsum("im,ij,jm->m", ul, Kp, ul)
     return E / np.maximum(E.sum(axis=1, keepdims=True), 1e-300)
 
-
-_strain_energy = strain_energy_shares
 
 
 def kinetic_energy_shares(model: BeamModel, phi_full: np.ndarray) -> np.ndarray:
