@@ -77,6 +77,10 @@ __all__ = ["RiccatiConvexStep", "StepPoint", "StepSolution", "riccati_reason"]
 #: below this, relative to ``||Q_X|| + ||A_cl|| ||X||`` (rounding level of (2)).
 NK_RTOL = 1e-14
 NK_MAXIT = 60
+#: Newton–Kleinman makes one dense solve per factorisation: the real Schur form is the
+#: cheaper one there (~30 % at n = 277); the factorisation kept for the gradient and the
+#: ``k`` Hessian solves may use eigen-coordinates (``closed_loop_factorization``).
+NK_PATH = "schur"
 
 
 def riccati_reason(sd: ScaledData) -> str | None:
@@ -167,9 +171,10 @@ class RiccatiConvexStep:
         W1 = sd.Qxx - NGC - NGC.T + sd.C.T @ G.T @ sd.Quu @ G @ sd.C
         return Acl, 0.5 * (W1 + W1.T)
 
-    def _schur(self, M: np.ndarray) -> SchurLyapunov | EigenLyapunov:
+    def _schur(self, M: np.ndarray, path: str | None = None
+               ) -> SchurLyapunov | EigenLyapunov:
         self.nschur += 1
-        return closed_loop_factorization(M, path=self.path)
+        return closed_loop_factorization(M, path=path or self.path)
 
     def riccati(self, G: np.ndarray, D0: np.ndarray | None = None
                 ) -> tuple[np.ndarray | None, SchurLyapunov | None, int]:
@@ -190,13 +195,13 @@ class RiccatiConvexStep:
         for cand in starts:
             if cand is None:
                 continue
-            lyap = self._schur(Acl + self.S @ cand)
+            lyap = self._schur(Acl + self.S @ cand, NK_PATH)
             if lyap.is_stable:
                 D = cand
                 break
         if D is None:
             D = np.zeros_like(X)
-            lyap = self._schur(Acl)
+            lyap = self._schur(Acl, NK_PATH)
             if not lyap.is_stable:
                 return None, None, 0
         for it in range(1, NK_MAXIT + 1):
@@ -213,7 +218,7 @@ class RiccatiConvexStep:
                 # factorisation of Ã = A_cl + S D- is made only if the point is used
                 # (gradient, Hessian): a rejected line-search trial does not pay for it
                 return D, None, it
-            lyap = self._schur(Acl + self.S @ D)
+            lyap = self._schur(Acl + self.S @ D, NK_PATH)
             if not lyap.is_stable:
                 return None, None, it
         return None, None, NK_MAXIT
