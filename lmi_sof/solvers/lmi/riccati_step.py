@@ -359,7 +359,7 @@ class RiccatiConvexStep:
             # failed Newton–Kleinman run
             t = min(1.0, 2.0 * t_last)
             new = None
-            for _ in range(40):
+            for _ in range(60):
                 if expired is not None and expired():
                     return StepSolution(pt, it, nev, False, dec, "time limit inside the step",
                                         expired=True)
@@ -372,7 +372,9 @@ class RiccatiConvexStep:
                     new = cand
                     t_last = t
                     break
-                t *= 0.5
+                # outside the domain the Newton step is often far too long (flat
+                # directions of φ): shrink faster than for an Armijo failure
+                t *= 0.5 if cand.feasible else 0.25
             if new is None or not new.phi < pt.phi:
                 if new is not None and new.phi <= pt.phi:
                     pt = new
