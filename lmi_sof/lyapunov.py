@@ -33,6 +33,8 @@ __all__ = ["SchurLyapunov", "EigenLyapunov", "closed_loop_factorization",
 EIGEN_MAX_COND = 1e3
 # below this size both paths cost microseconds; the backward-stable Schur path is kept
 EIGEN_MIN_N = 30
+# from this size on V^-1 comes from the left eigenvectors instead of an inverse
+_LEFT_MIN_N = 300
 
 
 # above this size the triangular Sylvester solves use the recursive blocked algorithm
@@ -167,7 +169,7 @@ class SchurLyapunov:
         return 0.5 * (X + X.T)
 
 
-def _spectral_norm(M: np.ndarray, iterations: int = 10) -> float:
+def _spectral_norm(M: np.ndarray, iterations: int = 6) -> float:
     """``||M||_2`` by power iteration on ``M^H M`` (a lower bound, tight within a few %)."""
     x = np.cos(np.arange(M.shape[1]) + 1.0)  # deterministic, not orthogonal to anything special
     x = x / np.linalg.norm(x)
@@ -215,9 +217,12 @@ class EigenLyapunov:
     def __init__(self, A: np.ndarray, *, lam=None, V=None):
         A = np.asarray(A, dtype=float)
         U = None
-        if lam is None:
-            # left eigenvectors cost less than inverting V (0.1 vs 0.25 Schur at n = 1000)
+        if lam is None and A.shape[0] >= _LEFT_MIN_N:
+            # left eigenvectors cost less than inverting V at large n (0.1 vs 0.25 Schur at
+            # n = 1000); at small n the complex inverse is the cheaper one
             lam, U, V = eig(A, left=True, right=True, check_finite=False)
+        elif lam is None:
+            lam, V = eig(A, check_finite=False)
         self.lam, self.V = lam, V
         self.abscissa = float(np.max(lam.real))
         self.radius = float(np.max(np.abs(lam)))

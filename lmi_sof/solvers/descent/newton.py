@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...cost import CostModel
 from ...result import SOFResult, Status
 from .common import start_parameters
 from .continuation import weight_continuation
@@ -140,13 +139,12 @@ def newton(problem, G0=None, *, frame, tol: float = 1e-8, maxiter: int = 100,
             info["continuation_iterations"] += wc.nit
             if wc.success:
                 theta0 = wc.theta
-        pt0 = CostModel(problem).point_theta(theta0)
-        if not pt0.stable:
-            return frame.finish(G=None, status=Status.NOT_STABILIZING,
-                                message="G0 does not stabilise the closed loop (spectral "
-                                        f"abscissa {pt0.abscissa:.4g})", nit=0, info=info)
         pol = polish(problem, theta0, label=label, tol=tol, maxiter=maxiter, delta=delta,
                      time_limit=frame.remaining(), path=path, hessian=hessian)
+        if pol.status == Status.NOT_STABILIZING:
+            return frame.finish(G=None, status=Status.NOT_STABILIZING,
+                                message=f"G0 does not stabilise the closed loop ({pol.message})",
+                                nit=0, info=info)
         _record(frame, pol, "main")
         info["first_stabilizing_gain"] = problem.parametrization.gain(theta0)
         return _finish(problem, frame, pol, info=info, theta_start=theta0)
