@@ -98,13 +98,19 @@ def plot(df: pd.DataFrame, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    rand = df[df.case.str.startswith("rand")]
     for label, mk in (("ilmi", "o-"), ("ilmi[step=sdp]", "s--")):
-        d = df[df.variant == label].groupby("n").median(numeric_only=True)
+        d = rand[rand.variant == label].groupby("n").median(numeric_only=True)
         if len(d):
             ax[0].loglog(d.index, d["sec_per_step"], mk, label=f"{label}: s per convex step")
             ax[1].loglog(d.index, d["sec"], mk, label=f"{label}: total s")
-    d = df[df.variant == "ilmi"].groupby("n").median(numeric_only=True)
+    d = rand[rand.variant == "ilmi"].groupby("n").median(numeric_only=True)
     ax[1].loglog(d.index, d["newton_sec"], "^-", label="Newton from G1: total s")
+    for r in df[~df.case.str.startswith("rand") & (df.variant == "ilmi")].itertuples():
+        tag = f"{r.case} ({r.status})"
+        ax[0].loglog([r.n], [r.sec_per_step], "D", label=f"ilmi, {tag}")
+        ax[1].loglog([r.n], [r.sec], "D", label=f"ilmi, {tag}")
+        ax[1].loglog([r.n], [r.newton_sec], "v", label=f"Newton, {r.case}")
     for a in ax:
         a.set_xlabel("n (states)")
         a.set_ylabel("seconds")
@@ -112,7 +118,8 @@ def plot(df: pd.DataFrame, path: Path) -> None:
         a.legend(fontsize=8)
     ax[0].set_title("cost of one convex step")
     ax[1].set_title("run to the stopping rule")
-    fig.suptitle("ILMI (Riccati steps / SDP steps) vs Newton (median over seeds, 2 shared cores)")
+    fig.suptitle("ILMI (Riccati steps / SDP steps) vs Newton: random plants (median over "
+                 "seeds) and the aircraft models, 2 shared cores")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
 
@@ -129,7 +136,9 @@ def main() -> None:
                     help="redraw ilmi_scaling.png from the stored ilmi_scaling.csv, run nothing")
     args = ap.parse_args()
     if args.plot_only:
-        plot(pd.read_csv(args.out / "ilmi_scaling.csv"), args.out / "ilmi_scaling.png")
+        df = pd.read_csv(args.out / "ilmi_scaling.csv")
+        plot(df, args.out / "ilmi_scaling.png")
+        write_md(df, args, None)
         return
     warnings.filterwarnings("ignore", message="Solution may be inaccurate")
     args.out.mkdir(parents=True, exist_ok=True)
@@ -137,20 +146,30 @@ def main() -> None:
     df = run(list(range(args.seeds)), args.time_limit, args.sdp_cap, args.sdp_max_n, args.crm)
     df.to_csv(args.out / "ilmi_scaling.csv", index=False)
     plot(df, args.out / "ilmi_scaling.png")
+    write_md(df, args, time.perf_counter() - t0)
+
+
+def write_md(df: pd.DataFrame, args, total: float | None) -> None:
+    """``results/ilmi_scaling.md`` from the table."""
+    import cvxpy
+
     cols = ["case", "variant", "status", "phase1", "steps", "sec", "sec_per_step",
             "sec_to_1e-4", "rel_gap", "bound_gap", "strict_certificates", "newton_sec",
             "time_ratio"]
-    import cvxpy
-
     md = ["# ILMI scaling vs Newton", "",
           f"Machine: {platform.processor() or platform.machine()} (2 cores shared with other "
-          f"jobs: timings are noisy, compare within a row), python {platform.python_version()}, "
-          f"cvxpy {cvxpy.__version__}, Clarabel (pinned settings, faer). Seeds per size: "
-          f"{args.seeds} (1 above n = 30). SDP steps capped at {args.sdp_cap} SDPs, run for "
-          f"n <= {args.sdp_max_n}. 'rel_gap' / 'bound_gap' = (J or certified bound - "
-          "J_newton) / J_newton, Newton started from the ILMI phase-1 gain G1; 'time_ratio' = "
-          f"ILMI seconds / Newton seconds. Total benchmark time {time.perf_counter() - t0:.0f} s.",
-          "", df[cols].to_markdown(index=False, floatfmt=".3g"), ""]
+          f"jobs, load average 7-10 during the run: timings are noisy, compare within a row), "
+          f"python {platform.python_version()}, cvxpy {cvxpy.__version__}, Clarabel (pinned "
+          f"settings, faer). Seeds per size: {args.seeds} (1 above n = 30). SDP steps capped "
+          f"at {args.sdp_cap} SDPs, run for n <= {args.sdp_max_n}. 'rel_gap' / 'bound_gap' = "
+          "(J or certified bound - J_newton) / J_newton, Newton started from the ILMI "
+          "phase-1 gain G1; 'time_ratio' = ILMI seconds / Newton seconds. 'sec' and "
+          "'sec_per_step' (= sec / steps) include phase 1, which is an S-variable SDP for "
+          "n <= 40 (most of the time at n = 20, 30) and the shift continuation or G = 0 above."
+          + ("" if total is None else f" Total benchmark time {total:.0f} s."),
+          "", df[cols].to_markdown(index=False, floatfmt=".3g"), "",
+          "A `time_limit` row ran out of its budget (`--time-limit`) and says so: its gap is "
+          "that of the last certified iterate."]
     (args.out / "ilmi_scaling.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 
