@@ -319,6 +319,16 @@ class AircraftModel:
         -------
         SOFProblem
             ``meta["rms_open_loop"]`` holds ``rms_i`` (N·m, m/s²).
+
+        Raises
+        ------
+        LoadWeightError
+            ``load_weights`` names an output that is not a load / acceleration of the plant, or
+            holds a negative or non-finite weight.
+
+        See Also
+        --------
+        gla_problem : the GLA problem in physical units with stated reference values.
         """
         from scipy.linalg import solve_continuous_lyapunov
 
