@@ -12,5 +12,14 @@
 from __future__ import annotations
 
 from . import errors, gusts, turbulence
+from .evaluate import GLAEvaluation, evaluate, output_psd
+from .gusts import DiscreteGust, MassCase, design_turbulence_intensity, discrete_gust_set
+from .multipoint import MultiPointCost, MultiPointResult, multipoint_newton
+from .posing import Posing, design_problem
+from .sensors import Sensor, SensorSet
+from .system import Channel, FlightPoint, GLASystem, Limits
 
-__all__ = ["errors", "gusts", "turbulence"]
+__all__ = ["errors", "gusts", "turbulence", "GLAEvaluation", "evaluate", "output_psd",
+           "DiscreteGust", "MassCase", "discrete_gust_set", "design_turbulence_intensity",
+           "MultiPointCost", "MultiPointResult", "multipoint_newton", "Posing", "design_problem",
+           "Sensor", "SensorSet", "Channel", "FlightPoint", "GLASystem", "Limits"]
