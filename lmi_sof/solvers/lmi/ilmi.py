@@ -291,6 +291,8 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
             X = _lyapunov_point(st, sd.gain_of(x))
             continue
         kinds[kind] += 1
+        if not sol.converged:
+            ctx.info["inexact_steps"] = ctx.info.get("inexact_steps", 0) + 1
         if cert.strict:
             ctx.info["strict_certificates"] = ctx.info.get("strict_certificates", 0) + 1
         ctx.best = Iterate(Gs=pt.G, Ps=pt.P, G_hat=sd.physical(pt.G), bound=cert.bound,
@@ -329,6 +331,8 @@ def _row(ctx: Context, nit: int, sol, cert, kind: str, accepted: bool) -> None:
         "accepted": accepted, "kind": kind, "step": "riccati",
         "inner_iterations": sol.inner_iterations, "evaluations": sol.evaluations,
         "decrement": sol.decrement, "feasible": pt.feasible,
+        # the step was solved to the inner tolerance (False: inner cap or rounding floor)
+        "inner_converged": bool(sol.converged),
         "sdp_time": 0.0, "solver_time": None, "solver_status": "none",
         "solver_iterations": 0, "time": ctx.elapsed(), "retry": None, "margin_level": 0,
         "nlyap": ctx.info.get("nlyap", 0),
