@@ -264,13 +264,14 @@ _ADDRESS = re.compile(r"^(?:[a-z][a-z0-9+]*://)?[^\s/:]+(?::\d{1,5})?/?$")
 
 def _scheduler(address: str):
     """A connected Dask client, or :class:`ConfigError` (missing extra, bad or dead address)."""
+    # a malformed address is the user's first mistake to hear about, with or without Dask
+    if not _ADDRESS.match(address):
+        raise ConfigError(f"--scheduler {address!r} is not an address like tcp://host:8786")
     try:
         from dask.distributed import Client
     except ImportError:
         raise ConfigError("--scheduler needs the Dask extra: pip install '.[dask]' "
                           "(dask[distributed])") from None
-    if not _ADDRESS.match(address):
-        raise ConfigError(f"--scheduler {address!r} is not an address like tcp://host:8786")
     try:
         return Client(address, timeout=10)
     except Exception as exc:  # noqa: BLE001 - any connection failure is the same message
