@@ -73,6 +73,7 @@ def test_every_accepted_iterate_is_a_convex_step_solution(he1_lq):
     assert set(acc["kind"]) <= {"plain", "anderson"}
     # each was the minimiser of its step: Newton decrement at the inner tolerance
     assert np.all(acc["decrement"] <= 1e-8 * acc["step_bound"])
+    assert acc["inner_converged"].all() and "inexact_steps" not in res.info
 
 
 def test_he1_h2_matches_newton():
