@@ -279,8 +279,9 @@ _LMI_ILMI = (
                choices=("CLARABEL", "SCS"), casefold=True),
     OptionInfo("margin", 1e-8, "float", "Strictness margin of the SDPs (relative to the LMI "
                "data, scaled coordinates).", low=0.0, low_open=True),
-    OptionInfo("riccati_margin", 1e-12, "float", "Strictness margin of the Riccati steps, "
-               "relative to ||P|| ||A_cl|| + ||W1|| at the start of phase 2.", low=0.0),
+    OptionInfo("riccati_margin", 1e-12, "float", "Decay-rate margin of the Riccati steps, "
+               "sigma = riccati_margin * ||A_cl||_F / 2 (A_cl'P + P A_cl + W1 <= -2 sigma P).",
+               low=0.0),
     OptionInfo("inner_tol", 1e-13, "float", "Newton-decrement tolerance of one Riccati "
                "step (relative to the step objective).", low=0.0, low_open=True),
     OptionInfo("verbose", False, "bool", "Print one line per convex step."),

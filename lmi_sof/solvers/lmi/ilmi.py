@@ -116,7 +116,7 @@ def ilmi(problem, G0=None, *, frame=None, step: str = "auto",
          accelerate: bool = True, anderson_depth: int = 5, max_steps: int = 2000,
          max_sdp: int = 300, tol: float = 1e-9, patience: int = 5,
          solver: str = "CLARABEL", margin: float = 1e-8,
-         riccati_margin: float = 1e-8, inner_tol: float = 1e-13, verbose: bool = False,
+         riccati_margin: float = 1e-12, inner_tol: float = 1e-13, verbose: bool = False,
          fallback: bool = True, cao_max_outer: int = 10, scaling: bool = True,
          cert_rtol: float = DEFAULT_RTOL, solver_options: dict | None = None) -> SOFResult:
     """Iterative-LMI SOF design: every iterate the solution of a certified convex step.
