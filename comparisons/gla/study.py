@@ -161,6 +161,13 @@ def select(df: pd.DataFrame) -> float:
 
 
 # ------------------------------------------------------------------ figures
+def _save(fig, path: Path, *, dpi: int):
+    """Lay out, write and close ``fig`` (the study opens many figures in one process)."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
 def plot_tradeoff(curves: dict, path: Path):
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for label, (df, rho_sel) in curves.items():
@@ -174,9 +181,7 @@ def plot_tradeoff(curves: dict, path: Path):
     ax.set_title("Trade-off of the weight sweep (star: selected design)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path, dpi=120)
 
 
 def plot_histories(ac: Aircraft, ev, path: Path, surfaces, scale_defl: float):
@@ -204,9 +209,7 @@ def plot_histories(ac: Aircraft, ev, path: Path, surfaces, scale_defl: float):
     axes[1, 0].legend(fontsize=7)
     axes[2, 0].legend(fontsize=7)
     fig.suptitle(f"{ac.key}: CS-25.341(a) gusts, open vs closed loop ({ac.sensors})")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, dpi=110)
 
 
 def plot_psd(ac: Aircraft, G, ev, path: Path, names):
@@ -224,9 +227,7 @@ def plot_psd(ac: Aircraft, G, ev, path: Path, names):
         ax.grid(alpha=0.3, which="both")
     np.atleast_1d(axes)[0].legend()
     fig.suptitle(f"{ac.key}: load PSDs in CS-25.341(b) turbulence, U_sigma = {ev.u_sigma:.1f} m/s")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, dpi=110)
 
 
 # ------------------------------------------------------------------ algorithm table
@@ -364,9 +365,7 @@ def plot_map(df: pd.DataFrame, path: Path):
         ax.set_ylabel("q (kPa)")
         ax.set_title(f"{lab}: peak WRBM change (* = a limit exceeded)")
         fig.colorbar(im, ax=ax)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, dpi=110)
 
 
 def robust_multipoint(pts, G_start, rho0: float, *, machs, q_check: float,
@@ -459,9 +458,7 @@ def main(argv=None) -> int:
     ax.set_title("CRM: inertial sensors only vs with the AoA-vane preview sensor")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "crm_preview.png", dpi=120)
-    plt.close(fig)
+    _save(fig, out / "crm_preview.png", dpi=120)
     # off-design map and multi-point design (regional)
     print("multi-point design", flush=True)
     G_nom = designs["regional"][2]

@@ -25,8 +25,8 @@ import numpy as np
 from .errors import SensorError
 from .evaluate import GLAEvaluation
 from .evaluate import evaluate as _evaluate
-from .gusts import CRM_MASS, design_turbulence_intensity, isa_altitude
-from .posing import Posing, design_problem
+from .gusts import CRM_MASS, isa_altitude
+from .posing import posed_problem
 from .sensors import Sensor, SensorSet, append_sensors
 from .system import Channel, FlightPoint, GLASystem, Limits
 
@@ -114,14 +114,9 @@ def gla_problem(*, sensors: str = "nz_q", rho: float = 1.0, rho_rate: float | No
                 u_sigma: float | None = None, system: GLASystem | None = None):
     """The CRM GLA H2 problem (:func:`lmi_sof.gla.posing.design_problem`) at CS-25 ``U_sigma``."""
     system = gla_system(sensors=sensors) if system is None else system
-    posing = Posing(references=dict(REFERENCES if references is None else references),
-                    weights=dict(WEIGHTS if weights is None else weights), rho=rho,
-                    rho_rate=rho_rate)
-    if u_sigma is None:
-        u_sigma = design_turbulence_intensity(altitude=system.flight.altitude, mass=system.mass)
-    prob = design_problem(system, posing, u_sigma=u_sigma, mask=mask, name="CRM-GLA")
-    prob.meta["gla_system"] = system
-    return prob
+    return posed_problem(system, references=REFERENCES if references is None else references,
+                         weights=WEIGHTS if weights is None else weights, rho=rho,
+                         rho_rate=rho_rate, u_sigma=u_sigma, mask=mask, name="CRM-GLA")
 
 
 def evaluate(G, *, sensors: str = "nz_q", system: GLASystem | None = None,

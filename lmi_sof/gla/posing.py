@@ -20,9 +20,10 @@ import numpy as np
 from ..plant import Plant
 from ..problem import SOFProblem
 from .errors import LimitError, LoadWeightError
+from .gusts import design_turbulence_intensity
 from .system import GLASystem
 
-__all__ = ["Posing", "design_plant", "design_problem"]
+__all__ = ["Posing", "design_plant", "design_problem", "posed_problem"]
 
 
 @dataclass(frozen=True)
@@ -129,4 +130,37 @@ def design_problem(system: GLASystem, posing: Posing, *, u_sigma: float, mask=No
                                  mask=mask, name=name or f"{system.name}-GLA")
     prob.meta.update({"posing": posing, "u_sigma": u_sigma, "sensor_set": system.sensor_set,
                       "flight_point": system.flight})
+    return prob
+
+
+def posed_problem(system: GLASystem, *, references: dict, weights: dict, rho: float = 1.0,
+                  rho_rate: float | None = None, u_sigma: float | None = None, mask=None,
+                  name: str | None = None) -> SOFProblem:
+    """:func:`design_problem` of an aircraft adapter: its references and weights as a
+    :class:`Posing`, turbulence at CS-25.341(b)'s ``U_sigma`` unless ``u_sigma`` is given.
+
+    Parameters
+    ----------
+    system : GLASystem
+    references, weights : dict
+        As :class:`Posing` (copied).
+    rho, rho_rate : float
+        Effort multipliers (:class:`Posing`).
+    u_sigma : float, optional
+        Design turbulence intensity (m/s TAS); default the CS-25 value at the flight point's
+        ISA altitude for the system's mass case.
+    mask : (m, p) bool array_like, optional
+    name : str, optional
+
+    Returns
+    -------
+    SOFProblem
+        With ``meta["gla_system"]`` = ``system`` (what ``evaluate`` needs).
+    """
+    posing = Posing(references=dict(references), weights=dict(weights), rho=rho,
+                    rho_rate=rho_rate)
+    if u_sigma is None:
+        u_sigma = design_turbulence_intensity(altitude=system.flight.altitude, mass=system.mass)
+    prob = design_problem(system, posing, u_sigma=u_sigma, mask=mask, name=name)
+    prob.meta["gla_system"] = system
     return prob

@@ -21,8 +21,8 @@ import numpy as np
 from .errors import SensorError
 from .evaluate import GLAEvaluation
 from .evaluate import evaluate as _evaluate
-from .gusts import REGIONAL_MASS, design_turbulence_intensity, isa_altitude
-from .posing import Posing, design_problem
+from .gusts import REGIONAL_MASS, isa_altitude
+from .posing import posed_problem
 from .sensors import Sensor, SensorSet, append_sensors
 from .system import Channel, FlightPoint, GLASystem, Limits
 
@@ -115,14 +115,9 @@ def gla_problem(model, *, sensors: str = "wing_cg_accel_q", rho: float = 1.0,
     :data:`LIMITS`, turbulence at CS-25.341(b)'s ``U_sigma`` at the flight point's ISA altitude.
     """
     system = gla_system(model, sensors=sensors)
-    posing = Posing(references=dict(REFERENCES if references is None else references),
-                    weights=dict(WEIGHTS if weights is None else weights), rho=rho,
-                    rho_rate=rho_rate)
-    if u_sigma is None:
-        u_sigma = design_turbulence_intensity(altitude=system.flight.altitude, mass=system.mass)
-    prob = design_problem(system, posing, u_sigma=u_sigma, mask=mask, name="regional-GLA")
-    prob.meta["gla_system"] = system
-    return prob
+    return posed_problem(system, references=REFERENCES if references is None else references,
+                         weights=WEIGHTS if weights is None else weights, rho=rho,
+                         rho_rate=rho_rate, u_sigma=u_sigma, mask=mask, name="regional-GLA")
 
 
 def gain_on_raw_measurements(system: GLASystem, G) -> np.ndarray:
