@@ -73,7 +73,8 @@ def test_open_loop_cost_is_the_physical_rms_over_the_references(model):
     rms = ev.rms["open"]
     expect = sum(WEIGHTS.get(k, 1.0) * (rms[k] / r) ** 2 for k, r in REFERENCES.items())
     expect += sum(rho * (rms[k] / lim) ** 2 for k, lim in LIMITS.items())
-    # two Lyapunov solvers (the cost's and scipy's) on a stiff 135-state model: ~1e-6 apart
+    # two Lyapunov solvers (the cost's and scipy's) on a stiff 123-state model (the 115-state
+    # design plant + 4 second-order sensors): ~1e-6 apart
     assert lmi_sof.cost(prob, G0) == pytest.approx(expect, rel=1e-5)
     # the design turbulence is CS-25.341(b)'s: 24.08 m/s x F_g at the model's ISA altitude
     from lmi_sof.gla.gusts import REGIONAL_MASS
