@@ -487,18 +487,18 @@ def main(argv=None) -> int:
     robust["map"] = omap
     omap.to_csv(out / "off_design_map.csv", index=False)
     plot_map(omap, out / "off_design_map.png")
-    # flutter speed with the nominal gain where the model provides it
+    # flutter speed with the nominal gain where the model provides it (closed loop with the
+    # sensor set's low-pass states)
     flutter = {}
     m0 = regional.model
     if hasattr(m0, "flutter_speed"):
-        from lmi_sof.gla.regional import gain_on_raw_measurements
-
+        sset = regional.system.meta["sensors"]
         try:
             flutter = {"open loop": m0.flutter_speed(dv=20.0),
-                       "nominal gain (sensor filters omitted)": m0.flutter_speed(
-                           G=gain_on_raw_measurements(regional.system, G_nom), dv=20.0),
-                       "robust multi-point gain (sensor filters omitted)": m0.flutter_speed(
-                           G=gain_on_raw_measurements(regional.system, robust["G"]), dv=20.0)}
+                       "nominal gain (with the 25 Hz sensor filters)": m0.flutter_speed(
+                           G=G_nom, sensors=sset, dv=20.0),
+                       "robust multi-point gain (with the 25 Hz sensor filters)":
+                           m0.flutter_speed(G=robust["G"], sensors=sset, dv=20.0)}
         except Exception as exc:
             flutter = {"error": repr(exc)}
     # algorithm table
@@ -603,7 +603,7 @@ def write_readme(out, designs, report, mp_table, mp_res, robust, algo, flutter, 
             "WRBM_rms_%", "peak_rate/limit", "within_limits"]
     L.append(_md(st[cols], ".3g") + "\n")
     if flutter:
-        L.append("Flutter speed (state-space scan at the nominal Mach and density): "
+        L.append("Flutter speed (state-space scan 100-400 m/s at the nominal Mach and density): "
                  + ", ".join(f"{k}: {v if isinstance(v, str) else f'{v:.1f} m/s'}"
                              for k, v in flutter.items()) + ".\n")
     L.append("## Algorithms on the selected design problems\n")

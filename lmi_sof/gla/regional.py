@@ -123,7 +123,8 @@ def gla_problem(model, *, sensors: str = "wing_cg_accel_q", rho: float = 1.0,
 def gain_on_raw_measurements(system: GLASystem, G) -> np.ndarray:
     """``G`` (on the sensor set) as a (2, 6) gain on the model's raw ``MEASUREMENTS``.
 
-    Drops the sensor filters (25 Hz): what the model's own flutter analysis can close.
+    Drops the sensor filters (25 Hz). The flutter check of :func:`evaluate` keeps them
+    (``model.flutter_speed(G=G, sensors=...)``); this map is for comparing with that.
     """
     from lmi_sof.models.aircraft.model import MEASUREMENTS
 
@@ -138,12 +139,12 @@ def evaluate(model, G, *, sensors: str = "wing_cg_accel_q", flutter: bool = Fals
              **options) -> GLAEvaluation:
     """:func:`lmi_sof.gla.evaluate.evaluate` on the model.
 
-    ``flutter=True`` adds the flutter speed with the gain (``model.flutter_speed(G=...)``, a
-    state-space speed scan at the flight point's Mach and density, the gain closed on the raw
-    sensors: see :func:`gain_on_raw_measurements`) where the model provides it.
+    ``flutter=True`` adds the flutter speed with the gain (``model.flutter_speed(G=...,
+    sensors=...)``, a state-space speed scan at the flight point's Mach and density of the
+    closed loop with the sensor set's low-pass states) where the model provides it.
     """
     system = gla_system(model, sensors=sensors)
     vf = None
     if flutter and hasattr(model, "flutter_speed"):
-        vf = float(model.flutter_speed(G=gain_on_raw_measurements(system, G)))
+        vf = float(model.flutter_speed(G=G, sensors=system.meta["sensors"]))
     return _evaluate(system, G, flutter_speed=vf, **options)

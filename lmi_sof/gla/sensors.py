@@ -22,7 +22,7 @@ import numpy as np
 from .errors import SensorError
 from .system import Channel
 
-__all__ = ["Sensor", "SensorSet", "append_sensors"]
+__all__ = ["Sensor", "SensorSet", "SensorFilter", "sensor_filter", "append_sensors"]
 
 
 @dataclass(frozen=True)
@@ -74,6 +74,37 @@ class SensorSet:
         return tuple(s.signal for s in self.sensors)
 
 
+@dataclass(frozen=True)
+class SensorFilter:
+    """The sensor dynamics alone: ``xs' = A xs + B y``, ``y_meas = C xs``.
+
+    ``y`` are the signals the sensors read (:attr:`SensorSet.signals`, in order), ``y_meas`` the
+    measured (filtered) signals; two states per sensor. The noise inputs are left out: they do
+    not move the closed-loop eigenvalues.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    signals: tuple
+
+
+def sensor_filter(sensors: SensorSet) -> SensorFilter:
+    """The low-passes of ``sensors`` as one linear filter (block diagonal, 2 states each)."""
+    p = len(sensors.sensors)
+    A = np.zeros((2 * p, 2 * p))
+    B = np.zeros((2 * p, p))
+    C = np.zeros((p, 2 * p))
+    for i, s in enumerate(sensors.sensors):
+        w0 = 2 * np.pi * s.f_hz
+        A[2 * i, 2 * i + 1] = 1.0
+        A[2 * i + 1, 2 * i] = -w0 ** 2
+        A[2 * i + 1, 2 * i + 1] = -2 * s.zeta * w0
+        B[2 * i + 1, i] = w0 ** 2
+        C[i, 2 * i] = 1.0
+    return SensorFilter(A=A, B=B, C=C, signals=sensors.signals)
+
+
 def append_sensors(ch: Channel, sensors: SensorSet, *, with_noise: bool) -> Channel:
     """Append the sensor dynamics to ``ch``; the new measurements are the filter outputs.
 
@@ -95,26 +126,17 @@ def append_sensors(ch: Channel, sensors: SensorSet, *, with_noise: bool) -> Chan
     nn = p if with_noise else 0
     rows = [idx[s.signal] for s in sensors.sensors]
     Cs, Dsu, Dsw = ch.C[rows], ch.Du[rows], ch.Dw[rows]
-    A = np.zeros((n + 2 * p, n + 2 * p))
-    A[:n, :n] = ch.A
-    Bu = np.vstack([ch.Bu, np.zeros((2 * p, m))])
+    f = sensor_filter(sensors)
+    A = np.block([[ch.A, np.zeros((n, 2 * p))], [f.B @ Cs, f.A]])
+    Bu = np.vstack([ch.Bu, f.B @ Dsu])
     Bw = np.zeros((n + 2 * p, nw + nn))
     Bw[:n, :nw] = ch.Bw
-    for i, s in enumerate(sensors.sensors):
-        w0 = 2 * np.pi * s.f_hz
-        i1, i2 = n + 2 * i, n + 2 * i + 1
-        A[i1, i2] = 1.0
-        A[i2, i1] = -w0 ** 2
-        A[i2, i2] = -2 * s.zeta * w0
-        A[i2, :n] += w0 ** 2 * Cs[i]
-        Bu[i2] += w0 ** 2 * Dsu[i]
-        Bw[i2, :nw] += w0 ** 2 * Dsw[i]
-        if with_noise:
-            Bw[i2, nw + i] = w0 ** 2 * s.noise_intensity
+    Bw[n:, :nw] = f.B @ Dsw
+    if with_noise:
+        Bw[n:, nw:] = f.B * np.array([s.noise_intensity for s in sensors.sensors])
     C = np.hstack([ch.C, np.zeros((ch.C.shape[0], 2 * p))])
     Dw = np.hstack([ch.Dw, np.zeros((ch.Dw.shape[0], nn))])
-    Cy = np.zeros((p, n + 2 * p))
-    Cy[np.arange(p), n + 2 * np.arange(p)] = 1.0
+    Cy = np.hstack([np.zeros((p, n)), f.C])
     return Channel(A=A, Bu=Bu, Bw=Bw, C=C, Du=ch.Du, Dw=Dw, Cy=Cy, Dyu=np.zeros((p, m)),
                    Dyw=np.zeros((p, nw + nn)), output_names=ch.output_names,
                    measurement_names=tuple(f"{s.signal}_meas" for s in sensors.sensors),

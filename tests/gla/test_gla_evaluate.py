@@ -122,3 +122,17 @@ def test_aircraft_evaluate_interface_and_open_loop_peak():
         assert col in ev.peaks.index and col in ev.rms.index
     assert {"stable", "WRBM_peak_change_%", "delta_elevator_rate_peak/limit"} <= set(
         ev.summary())
+    # the flutter check closes the same gain on the filtered sensors (the sensor states join
+    # the loop: tests/models/aircraft/test_flutter.py checks those roots), not on raw signals
+    calls = []
+    real = m.flutter_speed
+
+    def spy(G=None, **kw):
+        calls.append((np.array(G), kw))
+        return real(G=G, v_min=150.0, v_max=300.0, dv=50.0, **kw)
+
+    m.flutter_speed = spy
+    ev = m.evaluate(G, gusts=gust, flutter=True)
+    (G_used, kw), = calls
+    assert np.array_equal(G_used, G) and kw["sensors"] == sysm.meta["sensors"]
+    assert ev.flutter_speed == np.inf

@@ -260,12 +260,20 @@ def pk_matched_roots(struct: GeneralizedStructure, *, k: np.ndarray, Qhh: np.nda
 def closed_loop_matrix(struct: GeneralizedStructure, fit_h: RationalFit,
                        fit_g: list[RationalFit], *, velocity: float, rho: float, b_ref: float,
                        G: np.ndarray | None = None,
-                       measurements: tuple[str, ...] | None = None) -> np.ndarray:
+                       measurements: tuple[str, ...] | None = None,
+                       sensor_filter=None) -> np.ndarray:
     """State matrix of the RFA state space at ``velocity`` (fixed Mach and density).
 
     With a gain ``G`` the loop is closed through the servos, ``u = -G y`` on the outputs
     ``measurements`` (accelerations, pitch rate; they have no control feedthrough, the servos
     make them strictly proper), so the eigenvalues are those of ``A - B_u G C_y``.
+
+    With ``sensor_filter`` (an object with matrices ``A, B, C``, such as
+    :func:`lmi_sof.gla.sensors.sensor_filter`'s: ``xs' = A xs + B y``, ``y_meas = C xs``) the
+    gain acts on the filtered signals, ``u = -G y_meas``, ``y`` being the ``measurements``; the
+    sensor states join the state vector after the aeroelastic ones::
+
+        [[A_ae, -B_u G C], [B C_y, A]]
     """
     s = assemble(struct, fit_h, fit_g, velocity=velocity, q_dyn=0.5 * rho * velocity ** 2,
                  b_ref=b_ref)
@@ -275,39 +283,52 @@ def closed_loop_matrix(struct: GeneralizedStructure, fit_h: RationalFit,
         raise ValueError("closing the loop needs the measurement names the gain acts on")
     yi = [s.output_names.index(n) for n in measurements]
     G = np.asarray(G, float)
-    if G.shape != (s.Bu.shape[1], len(yi)):
+    n_y = len(yi) if sensor_filter is None else np.shape(sensor_filter.C)[0]
+    if G.shape != (s.Bu.shape[1], n_y):
         from lmi_sof.errors import ShapeError
 
-        raise ShapeError("G", (s.Bu.shape[1], len(yi)), G.shape,
-                         "u = -G y on " + ", ".join(measurements))
-    return s.A - s.Bu @ G @ s.C[yi]
+        raise ShapeError("G", (s.Bu.shape[1], n_y), G.shape,
+                         "u = -G y on " + ", ".join(measurements)
+                         + (" (filtered)" if sensor_filter is not None else ""))
+    if sensor_filter is None:
+        return s.A - s.Bu @ G @ s.C[yi]
+    Af, Bf, Cf = (np.asarray(sensor_filter.A, float), np.asarray(sensor_filter.B, float),
+                  np.asarray(sensor_filter.C, float))
+    if Bf.shape != (Af.shape[0], len(yi)) or Cf.shape[1] != Af.shape[0]:
+        from lmi_sof.errors import ShapeError
+
+        raise ShapeError("sensor_filter.B", (Af.shape[0], len(yi)), Bf.shape,
+                         "one filter input per measurement " + ", ".join(measurements))
+    return np.block([[s.A, -s.Bu @ G @ Cf], [Bf @ s.C[yi], Af]])
 
 
 def state_space_roots(struct: GeneralizedStructure, fit_h: RationalFit,
                       fit_g: list[RationalFit], *, velocity: float, rho: float,
                       b_ref: float, G: np.ndarray | None = None,
-                      measurements: tuple[str, ...] | None = None) -> np.ndarray:
+                      measurements: tuple[str, ...] | None = None,
+                      sensor_filter=None) -> np.ndarray:
     """Eigenvalues (rad/s) of the RFA state space at ``velocity`` (fixed Mach), open loop or
     closed by ``u = -G y`` (see :func:`closed_loop_matrix`)."""
     return np.linalg.eigvals(closed_loop_matrix(struct, fit_h, fit_g, velocity=velocity,
                                                 rho=rho, b_ref=b_ref, G=G,
-                                                measurements=measurements))
+                                                measurements=measurements,
+                                                sensor_filter=sensor_filter))
 
 
 def state_space_flutter_speed(struct: GeneralizedStructure, fit_h: RationalFit,
                               fit_g: list[RationalFit], *, rho: float, b_ref: float,
                               v_grid: np.ndarray, tol: float = 0.05,
                               G: np.ndarray | None = None,
-                              measurements: tuple[str, ...] | None = None
-                              ) -> tuple[float, float]:
+                              measurements: tuple[str, ...] | None = None,
+                              sensor_filter=None) -> tuple[float, float]:
     """First speed on ``v_grid`` (refined by bisection) where the RFA state space goes unstable.
 
-    ``G``/``measurements`` close the loop (:func:`closed_loop_matrix`). Returns
-    ``(V_f, f_Hz)`` of the unstable root, ``(inf, nan)`` if it is stable on the grid.
+    ``G``/``measurements`` (and ``sensor_filter``) close the loop (:func:`closed_loop_matrix`).
+    Returns ``(V_f, f_Hz)`` of the unstable root, ``(inf, nan)`` if it is stable on the grid.
     """
     def worst(v):
         ev = state_space_roots(struct, fit_h, fit_g, velocity=v, rho=rho, b_ref=b_ref, G=G,
-                               measurements=measurements)
+                               measurements=measurements, sensor_filter=sensor_filter)
         return ev[int(np.argmax(ev.real))]
 
     v_grid = np.asarray(v_grid, float)

@@ -213,7 +213,7 @@ class AircraftModel:
 
     def flutter_speed(self, G: np.ndarray | None = None, *, method: str = "state_space",
                       v_min: float = 100.0, v_max: float = 400.0, dv: float = 10.0,
-                      rho: float | None = None) -> float:
+                      rho: float | None = None, sensors=None) -> float:
         """Lowest flutter speed (m/s) at this Mach number and density, ``inf`` if none.
 
         Speed is varied at fixed Mach and density, as in the thesis' flutter diagrams (M 0.71,
@@ -223,7 +223,8 @@ class AircraftModel:
         ----------
         G : (2, 6) array, optional
             Static output feedback ``u = -G y`` on :data:`MEASUREMENTS`, closed through the
-            servos of the model's plant; open loop if None.
+            servos of the model's plant; open loop if None. With ``sensors``, (2, p): the gain
+            on the p filtered sensor signals.
         method : {"state_space", "pk"}
             ``"state_space"``: first speed where an eigenvalue of this model's rational state
             space (open or closed loop) crosses into the right half plane (grid ``dv``, then
@@ -233,6 +234,10 @@ class AircraftModel:
             Scanned speed range and grid (m/s).
         rho : float, optional
             Air density (default: this flight point's).
+        sensors : lmi_sof.gla.sensors.SensorSet, optional
+            Sensor dynamics between :data:`MEASUREMENTS` and the gain (the GLA sensor sets of
+            :mod:`lmi_sof.gla.regional`): their low-pass states join the closed loop
+            (``"state_space"`` only).
 
         Returns
         -------
@@ -242,9 +247,10 @@ class AircraftModel:
         Raises
         ------
         GustParameterError
-            Bad range or method.
+            Bad range or method, ``sensors`` without ``G`` or with ``"pk"``, or a sensor
+            reading a signal that is not in :data:`MEASUREMENTS`.
         ShapeError
-            ``G`` is not (2, 6).
+            ``G`` is not (2, 6) (or (2, p) with ``sensors``).
         """
         from .flutter import pk_flutter, state_space_flutter_speed
 
@@ -253,12 +259,27 @@ class AircraftModel:
             raise GustParameterError(f"need 0 < v_min < v_max, dv > 0, rho > 0; got v_min="
                                      f"{v_min}, v_max={v_max}, dv={dv}, rho={rho}")
         grid = np.arange(v_min, v_max + 0.5 * dv, dv)
+        if method not in ("state_space", "pk"):
+            raise GustParameterError(f"method must be 'state_space' or 'pk', got {method!r}")
+        if sensors is not None:
+            if G is None or method != "state_space":
+                raise GustParameterError("sensors need a gain G and method='state_space', got "
+                                         f"G={'None' if G is None else 'given'}, "
+                                         f"method={method!r}")
+            bad = [sig for sig in sensors.signals if sig not in MEASUREMENTS]
+            if bad:
+                raise GustParameterError(f"sensors read {bad}, not among the flutter model's "
+                                         f"measurements {list(MEASUREMENTS)}")
+            from lmi_sof.gla.sensors import sensor_filter
+
+            return state_space_flutter_speed(
+                self.structure, self.fits["h"], self.fits["g"], rho=rho, b_ref=self.gafs.b_ref,
+                v_grid=grid, G=G, measurements=sensors.signals,
+                sensor_filter=sensor_filter(sensors))[0]
         if method == "state_space":
             return state_space_flutter_speed(
                 self.structure, self.fits["h"], self.fits["g"], rho=rho, b_ref=self.gafs.b_ref,
                 v_grid=grid, G=G, measurements=MEASUREMENTS if G is not None else None)[0]
-        if method != "pk":
-            raise GustParameterError(f"method must be 'state_space' or 'pk', got {method!r}")
         im = self.gafs.at_mach(self.mach)
         Qhh = self.gafs.Qhh[im][:, self.keep][:, :, self.keep]
         return pk_flutter(self.structure, k=self.gafs.k, Qhh=Qhh, velocities=grid, rho=rho,

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from lmi_sof.errors import ShapeError
+from lmi_sof.gla.sensors import Sensor, SensorSet, sensor_filter
 from lmi_sof.models.aircraft import GustParameterError, aircraft
 from lmi_sof.models.aircraft.flutter import (
     pk_flutter,
@@ -141,6 +142,73 @@ def test_flutter_speed_bad_input(setup):
         m.flutter_speed(G=np.zeros((2, 5)), method="pk")
     with pytest.raises(GustParameterError):
         m.flutter_speed(v_min=300.0, v_max=200.0)
+
+
+def _nearest_mismatch(a, b):
+    """Largest distance from a root of ``a`` to the nearest root of ``b``, both ways."""
+    d = np.abs(a[:, None] - b[None, :])
+    return max(d.min(axis=1).max(), d.min(axis=0).max())
+
+
+def test_closed_loop_with_sensor_filters_matches_hand_built_loop(setup):
+    """u = -G y_meas on the 25 Hz-filtered GLA sensors: the roots of the closed loop built
+    here from the aeroelastic state space and each filter's transfer function
+    w0^2 / (s^2 + 2 zeta w0 s + w0^2) (companion form, not the library's realisation)."""
+    from lmi_sof.gla.regional import SENSOR_SETS
+    from lmi_sof.models.aircraft.assemble import assemble
+
+    m, _, _ = setup
+    sset = SENSOR_SETS["wing_cg_accel_q"]
+    v = 280.0
+    # accelerometer gains per m/s^2, pitch-rate gains per rad/s: both move the roots visibly
+    G = np.array([[0.004, -0.002, 0.001, 0.1], [0.002, 0.003, -0.001, -0.5]])
+    s = assemble(m.structure, m.fits["h"], m.fits["g"], velocity=v, q_dyn=0.5 * RHO * v ** 2,
+                 b_ref=m.gafs.b_ref)
+    Cy = s.C[[s.output_names.index(sg) for sg in sset.signals]]
+    n, p = s.A.shape[0], len(sset.sensors)
+    A = np.zeros((n + 2 * p, n + 2 * p))
+    A[:n, :n] = s.A
+    Cmeas = np.zeros((p, n + 2 * p))
+    for i, sen in enumerate(sset.sensors):
+        w0 = 2 * np.pi * sen.f_hz
+        j = n + 2 * i
+        A[j, j + 1] = 1.0
+        A[j + 1, j] = -w0 ** 2
+        A[j + 1, j + 1] = -2 * sen.zeta * w0
+        A[j + 1, :n] = Cy[i]                    # the filter's input is the raw signal
+        Cmeas[i, j] = w0 ** 2
+    A[:n] -= s.Bu @ G @ Cmeas
+    ev_hand = np.linalg.eigvals(A)
+    ev = state_space_roots(m.structure, m.fits["h"], m.fits["g"], velocity=v, rho=RHO,
+                           b_ref=m.gafs.b_ref, G=G, measurements=sset.signals,
+                           sensor_filter=sensor_filter(sset))
+    scale = np.abs(ev_hand).max()
+    assert len(ev) == len(ev_hand) == n + 2 * p
+    assert _nearest_mismatch(ev, ev_hand) < 1e-8 * scale
+    # the filters matter: the same gain on the raw signals gives other roots
+    ev_raw = state_space_roots(m.structure, m.fits["h"], m.fits["g"], velocity=v, rho=RHO,
+                               b_ref=m.gafs.b_ref, G=G, measurements=sset.signals)
+    ev_open = np.concatenate([np.linalg.eigvals(s.A), np.linalg.eigvals(sensor_filter(sset).A)])
+    assert _nearest_mismatch(ev, np.concatenate([ev_raw, ev_open[n:]])) > 1e-3
+    assert _nearest_mismatch(ev, ev_open) > 1e-3
+
+
+def test_flutter_speed_with_sensors(setup):
+    from lmi_sof.gla.regional import SENSOR_SETS
+
+    m, _, _ = setup
+    sset = SENSOR_SETS["wing_cg_accel_q"]
+    # zero gain: the sensor states are stable and do not feed back, so the open-loop speed
+    grid = dict(v_min=150.0, v_max=300.0, dv=50.0)
+    assert m.flutter_speed(G=np.zeros((2, 4)), sensors=sset, **grid) == m.flutter_speed(**grid)
+    with pytest.raises(ShapeError):
+        m.flutter_speed(G=np.zeros((2, 6)), sensors=sset, **grid)
+    with pytest.raises(GustParameterError):
+        m.flutter_speed(sensors=sset)
+    with pytest.raises(GustParameterError):
+        m.flutter_speed(G=np.zeros((2, 4)), sensors=sset, method="pk")
+    with pytest.raises(GustParameterError):
+        m.flutter_speed(G=np.zeros((2, 1)), sensors=SensorSet("x", (Sensor("WRBM"),), "bad"))
 
 
 @pytest.mark.slow
