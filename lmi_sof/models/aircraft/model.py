@@ -318,11 +318,23 @@ class AircraftModel:
     def sof_problem(self, *, load_weights: dict | None = None, rho: float = 1.0,
                     deflection_ref_deg: float = 1.0, rate_ref_deg_s: float = 10.0,
                     mask=None, name: str = "GRA-GLA"):
-        """The gust-load-alleviation H2 problem on :attr:`plant` (unit white turbulence).
+        """The *benchmark* GLA H2 problem: loads normalised by their open-loop RMS.
 
         ``J = E[Σ w_i (z_i / rms_i)² + ρ (|δ|² / δ_ref² + |δ'|² / δ'_ref² + |u|² / δ_ref²)]``
         with ``rms_i`` the open-loop RMS of each load / acceleration output in the
         same turbulence (so the load part of ``J(G = 0)`` is ``Σ w_i``).
+
+        Which posing to use: this one is the fixed, dimensionless test problem for comparing
+        SOF algorithms -- the benchmark harness's ``aircraft`` case, the iterative-LMI and
+        scaling benchmarks and the aircraft report pose it, and their stored numbers depend on
+        it, so its definition stays as it is. It is *not* a physical GLA design: the
+        turbulence is the plant's (RMS ``turbulence_sigma``, default 1 m/s, not the CS-25
+        design intensity), the gain acts on the six raw :data:`MEASUREMENTS` (no sensor
+        dynamics, no sensor noise; 115 states with the default model options), and the effort
+        references ``deflection_ref_deg`` / ``rate_ref_deg_s`` are per 1 m/s RMS turbulence,
+        not the surfaces' limits. To design and judge a gust-load-alleviation law (physical
+        units, stated reference loads, surface limits, sensors with dynamics and noise, CS-25
+        ``U_sigma``) use :meth:`gla_problem` and :meth:`evaluate`.
 
         Parameters
         ----------
@@ -349,7 +361,7 @@ class AircraftModel:
 
         See Also
         --------
-        gla_problem : the GLA problem in physical units with stated reference values.
+        gla_problem : the GLA design problem in physical units (use it for GLA design).
         """
         from scipy.linalg import solve_continuous_lyapunov
 
@@ -386,9 +398,18 @@ class AircraftModel:
     def gla_problem(self, *, sensors: str = "wing_cg_accel_q", rho: float = 1.0,
                     rho_rate: float | None = None, references: dict | None = None,
                     weights: dict | None = None, mask=None):
-        """The GLA H2 problem posed in physical units at the CS-25 design turbulence.
+        """The GLA *design* problem: H2 in physical units at the CS-25 design turbulence.
 
-        See :func:`lmi_sof.gla.regional.gla_problem`.
+        Use this to design a gust-load-alleviation law: loads and accelerations are referenced
+        to stated physical values (:data:`lmi_sof.gla.regional.REFERENCES`, N m and m/s²), the
+        surfaces to their deflection and rate limits, the turbulence is CS-25.341(b)'s
+        ``U_sigma`` at the flight point, and the gain acts on a named sensor set with its
+        low-pass dynamics and noise (123 states with the default model and sensor set); judge
+        the result with :meth:`evaluate` (CS-25 discrete gusts, limits, flutter). Its ``J`` is
+        not comparable with :meth:`sof_problem`'s, which normalises by the open-loop RMS and
+        stays the fixed algorithm benchmark (harness ``aircraft`` case, iterative-LMI results).
+
+        See :func:`lmi_sof.gla.regional.gla_problem` for the parameters.
         """
         from lmi_sof.gla.regional import gla_problem
 
