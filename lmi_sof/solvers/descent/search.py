@@ -27,7 +27,7 @@ minimum is reported with the starts that found it.
 
 **Budget rule** (``starts="auto"``): random starts ``6`` for ``n <= 30``, ``2`` for
 ``n <= 150``, none above (and ``"lqr-weighted"`` is skipped above ``n = 150``), so the
-whole COMPleib sweep stays a few minutes and the 127-state aircraft / 277-state CRM
+whole COMPleib sweep stays a few minutes and the 115-state aircraft / 277-state CRM
 models a few polishes. An integer ``starts`` sets the number of random starts. With a
 time limit the search launches no new start after half of it is used; the random starts
 together may take at most ``10x`` the Newton iterations of the first polish (at least 50),
