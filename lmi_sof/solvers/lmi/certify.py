@@ -5,18 +5,30 @@ physical gain ``G^`` (transformed gain ``G``, ``A_cl = A - B G C``) and a symmet
 ``P`` in the problem's own state coordinates the certificate is the pair of
 inequalities
 
-* ``P > 0``                                   (Cholesky of ``P``),
+* ``P >= -τ ||P||_F I``                         (Cholesky of ``P + τ ||P||_F I``),
 * ``-(A_cl'P + P A_cl + W1(G)) >= -τ s I``     (Cholesky of ``-(A_cl'P + P A_cl + W1) + τ s I``),
 
-with the stated relative tolerance ``τ = rtol`` and ``s = ||P||_F ||A_cl||_F +
+with one stated relative tolerance ``τ = rtol`` and ``s = ||P||_F ||A_cl||_F +
 ||W1||_F``, the size of the terms whose rounding the tolerance absorbs. Both
 factorisations are done after a diagonal scaling ``x = T x~`` (power-of-two balancing
 of ``A_cl``, or the coordinates the solver worked in): a congruence, so definiteness
-is unchanged, while the cancellation in ``A_cl'P + P A_cl + W1`` and the norms in ``s``
-are those of well-scaled data.
-If both hold, ``A_cl`` is Hurwitz and ``P >= P_L(G) - τ s Y`` (``A_cl'Y + Y A_cl = -I``),
-so ``J(G) <= tr(P W3) + τ s tr(Y W3)``; when the second factorisation also succeeds
-*without* the tolerance (``strict``) the bound ``J(G) <= tr(P W3)`` is exact.
+is unchanged, while the cancellation in ``A_cl'P + P A_cl + W1`` and the norms are
+those of well-scaled data.
+
+Why the test on ``P`` is relative: when ``(W1, A_cl)`` is not observable (states the
+performance output does not see, e.g. gust or sensor-filter states), the tightest
+``P`` -- the Lyapunov matrix ``P_L(G)`` and the minimiser of a convex step -- is
+*singular*; a computed ``P`` then has eigenvalues ``~ ±eps ||P||`` on that subspace and
+an absolute Cholesky of ``P`` fails at random. Because ``P`` passing only within the
+tolerance no longer proves that ``A_cl`` is Hurwitz (an unstable mode could hide in
+the kernel of ``P`` and ``W1``), such a certificate additionally requires the closed
+loop's spectral abscissa to be negative (``abscissa``); a ``P`` that factorises
+without the tolerance (``P_definite``) needs no such check.
+
+If both inequalities hold and ``A_cl`` is Hurwitz, ``P >= P_L(G) - τ s Y``
+(``A_cl'Y + Y A_cl = -I``), so ``J(G) <= tr(P W3) + τ s tr(Y W3)``; when both
+factorisations also succeed *without* the tolerance (``strict``) the bound
+``J(G) <= tr(P W3)`` is exact.
 
 The true ``J(G)`` (a Lyapunov solve) is reported beside the bound as a diagnostic
 (``violation``), never as the test.
@@ -34,9 +46,10 @@ from ...errors import NotStabilizingError
 
 __all__ = ["Certificate", "certify", "DEFAULT_RTOL", "lyapunov_residual"]
 
-#: Relative tolerance ``τ`` of the Lyapunov-inequality factorisation (relative to
-#: ``||P|| ||A_cl|| + ||W1||`` in balanced coordinates): rounding in forming
-#: ``A_cl'P + P A_cl + W1`` is ``~ n eps`` of that, ``1e-10`` leaves a factor ~1e3.
+#: Relative tolerance ``τ`` of both factorisations (balanced coordinates): of the
+#: Lyapunov inequality relative to ``||P|| ||A_cl|| + ||W1||`` (rounding in forming
+#: ``A_cl'P + P A_cl + W1`` is ``~ n eps`` of that, ``1e-10`` leaves a factor ~1e3), and of
+#: ``P >= 0`` relative to ``||P||_F`` (rounding of a singular ``P`` is ``~ n eps ||P||``).
 DEFAULT_RTOL = 1e-10
 
 
@@ -47,9 +60,11 @@ class Certificate:
     Attributes
     ----------
     ok : bool
-        ``P > 0`` and the Lyapunov inequality hold (with the tolerance).
+        ``P >= -τ ||P||_F I`` and the Lyapunov inequality hold (with the tolerance), and, if
+        ``P`` is not ``P_definite``, the closed loop is Hurwitz (``abscissa < 0``).
     strict : bool
-        The Lyapunov inequality factorises without the tolerance as well.
+        Both factorisations succeed without the tolerance as well (``P > 0`` and
+        ``A_cl'P + P A_cl + W1 < 0``).
     J : float
         True cost of the gain (``inf`` if not stabilising), a diagnostic.
     bound : float
@@ -66,6 +81,8 @@ class Certificate:
     rtol : float
         The tolerance ``τ`` used.
     message : str
+    P_definite : bool
+        ``P`` factorises without the tolerance (``P > 0``).
     """
 
     ok: bool
@@ -78,6 +95,7 @@ class Certificate:
     riccati_residual: float
     rtol: float
     message: str
+    P_definite: bool = False
 
     def as_dict(self) -> dict:
         """Plain dict (for histories and ``result.info``)."""
@@ -144,18 +162,25 @@ def certify(problem, G_hat: np.ndarray, P: np.ndarray, *, rtol: float = DEFAULT_
     abscissa = float(np.max(np.linalg.eigvals(Acl).real)) if np.all(np.isfinite(Acl)) \
         else np.inf
     pmin = float(np.linalg.eigvalsh(Pt)[0]) if finite else -np.inf
-    p_ok = finite and _chol_ok(Pt)
     n = problem.n
+    p_definite = finite and _chol_ok(Pt)
+    p_scale = float(np.linalg.norm(Pt)) if finite else np.inf
+    p_ok = p_definite or (finite and _chol_ok(Pt + rtol * p_scale * np.eye(n)))
+    # a P that is only semidefinite within the tolerance does not prove A_cl Hurwitz
+    hurwitz = p_definite or abscissa < 0
     lyap_ok = finite and _chol_ok(-Rt + rtol * s * np.eye(n))
-    strict = lyap_ok and _chol_ok(-Rt)
+    strict = p_definite and lyap_ok and _chol_ok(-Rt)
     res = float(np.linalg.eigvalsh(Rt)[-1] / s) if finite else np.nan
     bound = float(np.sum(Ps * W3))
     J = float(cost(problem, G_hat))
     violation = np.inf if not np.isfinite(J) else max(0.0, J - bound) / max(abs(bound), 1e-300)
     problems = []
     if not p_ok:
-        problems.append(f"P is not positive definite (Cholesky failed; min eigenvalue "
-                        f"{pmin:.3g})")
+        problems.append(f"P is not positive semidefinite within {rtol:g} (relative to "
+                        f"||P||_F = {p_scale:.3g}): Cholesky failed, min eigenvalue {pmin:.3g}")
+    elif not hurwitz:
+        problems.append(f"P is singular (within {rtol:g} of ||P||_F only) and the closed loop "
+                        f"is not Hurwitz (spectral abscissa {abscissa:.3g})")
     if not lyap_ok:
         problems.append(f"-(A_cl'P + P A_cl + W1) is not positive semidefinite within "
                         f"{rtol:g} (relative): Cholesky failed, largest residual eigenvalue "
@@ -166,4 +191,4 @@ def certify(problem, G_hat: np.ndarray, P: np.ndarray, *, rtol: float = DEFAULT_
     msg = ("certified" + ("" if strict else f" (within the tolerance {rtol:g})")) if ok \
         else "; ".join(problems)
     return Certificate(ok, bool(strict), J, bound, float(violation), pmin, abscissa, res,
-                       float(rtol), msg)
+                       float(rtol), msg, P_definite=bool(p_definite))
