@@ -488,10 +488,12 @@ def write_report(out="results", settings: JudgeSettings | None = None, *,
                  "Reproduce on your machine: `python -m comparisons main` computes the "
                  "default comparison into `results/local/` and prints its headline; the "
                  "other tables come from `python -m comparisons run --preset NAME` "
-                 "(`sweep`: all of COMPleib; `heavy`: CRM and aircraft with the SDP methods; "
-                 "`weights`: weight sweeps on the aircraft and the CRM). Maintainers "
-                 "regenerate the reference with `python -m comparisons main --publish` and "
-                 "`run --preset NAME`, then `report`.", ""]
+                 "(`sweep`: all of COMPleib; `heavy`: the aircraft and the CRM with Newton and "
+                 "the ILMI methods; `weights`: control-weight sweeps on the aircraft and the "
+                 "CRM). Maintainers regenerate the reference with `python -m comparisons main "
+                 "--publish --from-head --prune` and `run --preset NAME --from-head --prune` "
+                 "(rows from exactly the last commit, nothing else in the table), then "
+                 "`report`.", ""]
     md = [*intro,
           "## How success is judged", "",
           "A run *solved* its case when the harness, not the method, finds its gain "
