@@ -36,11 +36,14 @@ over the last ``patience`` accepted steps (scale-invariant), or ``max_steps``,
 ``max_sdp`` or ``time_limit`` (checked between inner iterations too).
 
 Every accepted iterate is certified by :func:`~lmi_sof.solvers.lmi.certify.certify`
-(Cholesky of ``P`` and of ``-(A_cl'P + P A_cl + W1) + τ s I``, ``τ = cert_rtol`` relative
-to ``s = ||P|| ||A_cl|| + ||W1||``); the history column ``strict`` says whether the
-factorisation also succeeded with ``τ = 0`` (``info["strict_certificates"]`` counts them:
-on lightly damped aeroelastic models with unobserved states the rounding of the
-Newton–Kleinman solution exceeds a margin small enough not to inflate the bound).
+(Cholesky of ``P + τ ||P|| I`` and of ``-(A_cl'P + P A_cl + W1) + τ s I``, one stated
+tolerance ``τ = cert_rtol`` relative to ``||P||`` and to ``s = ||P|| ||A_cl|| + ||W1||``; a
+``P`` that is only semidefinite within ``τ`` also needs a Hurwitz closed loop); the history
+column ``strict`` says whether both factorisations also succeeded with ``τ = 0``
+(``info["strict_certificates"]`` counts them, ``info["semidefinite_certificates"]`` the
+accepted ones whose ``P`` is singular up to rounding: on models with states the
+performance output does not observe the step's ``P`` is singular there, and the rounding
+of the Newton–Kleinman solution exceeds a margin small enough not to inflate the bound).
 ``result.certificate`` is that ``P`` in the problem's own coordinates and
 ``result.bound = tr(P W3)``.
 """
@@ -70,9 +73,12 @@ __all__ = ["ilmi", "AndersonMixer"]
 STEPS = ("auto", "riccati", "sdp")
 
 #: The identity part ``ε I`` of the Riccati-step margin, relative to ``||W1||_F`` at the
-#: phase-2 start: rounding level, so that ``P`` is positive definite (not only semidefinite)
-#: in directions the performance output does not observe (unweighted actuator or gust-filter
-#: states), at a bound inflation ``ε tr(W3 Y)`` of ~1e-4 relative on the aircraft model.
+#: phase-2 start: rounding level. It pushes ``P`` towards definiteness in directions the
+#: performance output does not observe (unweighted actuator or gust-filter states) but not
+#: above the rounding of ``P`` (``~ n eps ||P||``) on fast hidden modes, which would need
+#: 1e3-1e4 times more (1e2 times more already inflates the bound by ~1 % on the aircraft
+#: model at G = 0); that is why the certificate
+#: tests ``P >= 0`` relative to ``||P||`` (``cert_rtol``).
 EPS_REL = 1e-14
 LINEARISATIONS = ("lyapunov", "certificate")
 
@@ -165,7 +171,8 @@ def ilmi(problem, G0=None, *, frame=None, step: str = "auto",
     verbose : bool
     fallback, cao_max_outer, scaling, cert_rtol, solver_options
         As for the phase-1 machinery (:mod:`lmi_sof.solvers.lmi.phases`);
-        ``cert_rtol`` is the relative tolerance of the Cholesky check.
+        ``cert_rtol`` is the relative tolerance ``τ`` of both Cholesky checks
+        (``P + τ ||P||_F I`` and the Lyapunov inequality, balanced coordinates).
 
     Returns
     -------
@@ -295,6 +302,9 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
             ctx.info["inexact_steps"] = ctx.info.get("inexact_steps", 0) + 1
         if cert.strict:
             ctx.info["strict_certificates"] = ctx.info.get("strict_certificates", 0) + 1
+        if not cert.P_definite:
+            ctx.info["semidefinite_certificates"] = (
+                ctx.info.get("semidefinite_certificates", 0) + 1)
         ctx.best = Iterate(Gs=pt.G, Ps=pt.P, G_hat=sd.physical(pt.G), bound=cert.bound,
                            J=cert.J, cert=cert, P_phys=sd.P_physical(pt.P))
         bounds.append(cert.bound)
