@@ -35,8 +35,8 @@ LOCAL = "results/local"
 #: aircraft, the CRM; every method, SDP methods up to the aircraft's size).
 #: ``sweep``: all 62 COMPleib problems x Newton, ILMI and two baselines.
 #: ``heavy``: the aircraft and the CRM (277 states) with Newton and the ILMI methods: one
-#: at a time, each with up to 12 GiB (an ILMI run on the 127-state aircraft holds about
-#: 8.3 GB) and 180 s (ILMI stops at that limit on both: 13 iterations on the aircraft).
+#: run per core, each with up to 12 GiB (``ilmi-ls`` on the 115-state aircraft holds about
+#: 8.3 GB) and 600 s (``ilmi`` needs 74-520 s on the aircraft depending on the load).
 #: ``weights``: the aircraft and the CRM under control weights x0.1, x1, x10 (descent methods).
 PRESETS: dict[str, dict] = {
     "main": {"table": "main", "cases": ["default"], "methods": ["main"], "starts": [0, 1],
@@ -44,7 +44,7 @@ PRESETS: dict[str, dict] = {
     "sweep": {"table": "sweep", "cases": ["compleib"], "methods": ["sweep"], "starts": [0],
               "timeout": 60.0, "jobs": 2},
     "heavy": {"table": "heavy", "cases": ["aircraft", "crm"], "methods": ["heavy"],
-              "starts": [0], "timeout": 180.0, "jobs": 1, "memory": 12.0},
+              "starts": [0], "timeout": 600.0, "jobs": 2, "memory": 12.0},
     "weights": {"table": "weights", "cases": ["weights"], "methods": ["descent"],
                 "starts": [0], "timeout": 60.0, "jobs": 2},
 }
