@@ -1,7 +1,7 @@
 """ILMI cost versus plant size, beside Newton on the same plants (one run, side by side).
 
 For random SOF-stabilisable plants (``lmi_sof.models.random_problem``) of n = 5 ... 127
-states and for the aircraft GLA model (127 states; ``--crm`` adds the 277-state CRM)
+states and for the aircraft GLA model (115 states; ``--crm`` adds the 277-state CRM)
 this runs
 
 * ``"ilmi"`` (default: Riccati-eliminated convex steps, Anderson-extrapolated

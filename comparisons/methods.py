@@ -193,8 +193,8 @@ def method_groups() -> dict[str, tuple[str, ...]]:
     """Named method sets built from the method table.
 
     ``all`` and ``main``: every method, the SDP methods capped at :data:`SDP_SIZE_CAP`
-    states (on the regional aircraft, 127 states, one ILMI run took > 150 s and 8 GB
-    before it was stopped, so the SDP methods meet the aircraft and the CRM in
+    states (on the regional aircraft, 115 states, one ILMI run takes minutes and
+    ``ilmi-ls`` holds about 8 GB, so the LMI methods meet the aircraft and the CRM in
     ``heavy``); ``sweep``: Newton, ILMI (capped) and two baselines; ``heavy``: Newton
     (the time reference), ``ilmi`` and ``ilmi-ls``, uncapped (``ilmi-vk``, the classic
     alternation, stalls at non-stationary points already on the small cases and is left
