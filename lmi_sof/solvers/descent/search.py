@@ -365,6 +365,11 @@ def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0
                 break
         else:
             groups.append([p])
+    # within one minimum (costs equal to _J_RTOL) a certified, converged polish represents it,
+    # not one that is lower by rounding but stopped at the precision limit
+    for grp in groups:
+        grp.sort(key=lambda q: (not q.certified, q.status != Status.CONVERGED, q.J))
+    groups.sort(key=lambda grp: min(q.J for q in grp))
     for grp in groups:
         head = grp[0]
         minima.append({"J": head.J, "found_by": [p.label for p in grp],
