@@ -219,6 +219,28 @@ def _rank(p: Polished) -> tuple:
     return (p.J, 0 if p.status == Status.CONVERGED else 1)
 
 
+def group_minima(polished: list[Polished]) -> list[list[Polished]]:
+    """Group polishes that reached the same minimum, best minimum first.
+
+    Two polishes are one minimum when their costs agree to ``_J_RTOL`` and their parameters
+    to ``_G_RTOL`` (relative). Within a group the representative (first) is a certified,
+    converged polish where there is one, not one lower by rounding that stopped at the
+    precision limit; groups are ordered by their lowest cost.
+    """
+    groups: list[list[Polished]] = []
+    for p in sorted(polished, key=_rank):
+        for grp in groups:
+            if _same(grp[0], p):
+                grp.append(p)
+                break
+        else:
+            groups.append([p])
+    for grp in groups:
+        grp.sort(key=lambda q: (not q.certified, q.status != Status.CONVERGED, q.J))
+    groups.sort(key=lambda grp: min(q.J for q in grp))
+    return groups
+
+
 def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0,
            time_limit=None, executor=None, path="auto", hessian="auto") -> SearchOutcome:
     """Polish the start portfolio (module docstring) and return the best minimum.
@@ -357,19 +379,7 @@ def search(problem, *, tol=1e-8, maxiter=100, delta=1e-12, starts="auto", seed=0
     if not polished:
         return SearchOutcome(None, [], log, stab)
     minima: list[dict] = []
-    groups: list[list[Polished]] = []
-    for p in sorted(polished, key=_rank):
-        for grp in groups:
-            if _same(grp[0], p):
-                grp.append(p)
-                break
-        else:
-            groups.append([p])
-    # within one minimum (costs equal to _J_RTOL) a certified, converged polish represents it,
-    # not one that is lower by rounding but stopped at the precision limit
-    for grp in groups:
-        grp.sort(key=lambda q: (not q.certified, q.status != Status.CONVERGED, q.J))
-    groups.sort(key=lambda grp: min(q.J for q in grp))
+    groups = group_minima(polished)
     for grp in groups:
         head = grp[0]
         minima.append({"J": head.J, "found_by": [p.label for p in grp],

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import lmi_sof
-from lmi_sof.solvers.descent.search import portfolio_size
+from lmi_sof.result import Status
+from lmi_sof.solvers.descent.search import Polished, group_minima, portfolio_size
 
 # HE4 (COMPleib H2 weights) has two local minima about 4.5 % apart
 J_HE4_LOW, J_HE4_HIGH = 433.6079614, 453.4021784
@@ -78,3 +79,19 @@ def test_executor_gives_the_serial_answer():
         par = lmi_sof.solve(prob, "newton", seed=1, executor=ex)
     assert par.J == pytest.approx(serial.J, rel=1e-12)
     assert par.info["search"]["n_minima"] == serial.info["search"]["n_minima"]
+
+
+def _polished(label, J, theta, status, certified):
+    theta = np.asarray(theta, dtype=float)
+    return Polished(label=label, theta0=theta, theta=theta, J=J, status=status, message="",
+                    nit=1, time=0.0, nlyap=0, nfev=0, history=[], certified=certified)
+
+
+def test_a_minimum_is_represented_by_its_certified_polish():
+    # the stalled polish is lower by rounding only; the certified one must represent the minimum
+    stalled = _polished("a", 1.0 - 1e-13, [1.0, 2.0], Status.STALLED, False)
+    certified = _polished("b", 1.0, [1.0, 2.0 + 1e-9], Status.CONVERGED, True)
+    other = _polished("c", 0.5, [3.0, -1.0], Status.CONVERGED, True)
+    groups = group_minima([stalled, certified, other])
+    assert [g[0].label for g in groups] == ["c", "b"]
+    assert sorted(p.label for p in groups[1]) == ["a", "b"]
