@@ -1,7 +1,7 @@
 """Lower bounds on the SOF cost: full-state LQR and the full-order H2 (LQG) controller.
 
 Every static output feedback is a full-information controller and a dynamic
-output-feedback controller, so (seed §5.1.2) ``J_LQR <= J_LQG <= J_SOF``.
+output-feedback controller, so ``J_LQR <= J_LQG <= J_SOF``.
 """
 
 from __future__ import annotations

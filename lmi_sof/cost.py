@@ -1,9 +1,9 @@
 """The LQ/H2 cost ``J(Ĝ) = tr(P W3)``, its gradient, Hessian and Hessian-vector product.
 
-With the transformed gain ``G`` (seed eq. 3.3) and ``A_cl = A - B G C``:
+With the transformed gain ``G`` and ``A_cl = A - B G C``:
 
-* ``W1(G) = Qxx - Qxu G C - C'G'Qxu' + C'G'Quu G C``   (seed eq. 3.20a/3.33a)
-* ``W3(G) = Sxx - Syx'G'B' - B G Syx + B G Syy G'B'``  (seed eq. 3.20b/3.33b)
+* ``W1(G) = Qxx - Qxu G C - C'G'Qxu' + C'G'Quu G C``
+* ``W3(G) = Sxx - Syx'G'B' - B G Syx + B G Syy G'B'``
 * ``A_cl' P + P A_cl + W1 = 0``,  ``A_cl S + S A_cl' + W3 = 0``,  ``J = tr(P W3)``.
 
 With ``E = Quu G C - Qxu' - B'P``, ``F = B G Syy - Syx'`` and ``K = S C' - F``:

@@ -1,4 +1,4 @@
-"""First stabilising gain by continuation (seed §3.4.2).
+"""First stabilising gain by continuation.
 
 * **Shift homotopy**: solve the problem for ``A - σI`` with ``σ`` large enough
   that the start gain is admissible, then lower ``σ`` by a fraction ``κ`` of the

@@ -1,4 +1,4 @@
-"""The plain P–K (V–K) alternation, method ``"ilmi-vk"`` (``notes/ilmi.md`` §3c).
+"""The plain P–K (V–K) alternation, method ``"ilmi-vk"``.
 
 Same phases 0 and 1 as ``"ilmi"`` (:mod:`lmi_sof.solvers.lmi.phases`); then alternate two SDPs:
 

@@ -490,7 +490,7 @@ class SDP:
 
 # --------------------------------------------------------------------------- LMI builders
 def riccati_lmi(sd: ScaledData, P, Gs, F, H, *, shift=None):
-    """The linearised Riccati-form LMI matrix (§2.4 of the notes), symmetric by construction.
+    """The linearised Riccati-form LMI matrix, symmetric by construction.
 
     ``[[Φ_X(P) - shift P, Ψ'], [Ψ, -R]]`` with
     ``Φ_X(P) = A'P + PA + Qxx - F (PB + N)' - (PB + N) F' + H``, ``F = (XB + N) R^-1``,

@@ -1,4 +1,4 @@
-"""Load recovery: force summation, mode displacement and mode acceleration (seed §2.7)."""
+"""Load recovery: force summation, mode displacement and mode acceleration (thesis §2.7)."""
 
 import numpy as np
 import pytest
