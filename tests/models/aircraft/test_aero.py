@@ -85,6 +85,6 @@ def test_plunge_lift_theodorsen_limit(k):
 
 
 def test_gra_lift_slope_normalisation():
-    """Half-model CL_alpha on the full wing area is within 5 % of seed Table 2.4 (3.559)."""
+    """Half-model CL_alpha on the full wing area is within 5 % of the thesis' Table 2.4 (3.559)."""
     r = rigid_derivatives(build_mesh("medium"), 0.71)
     assert abs(r.CL_alpha / 3.559 - 1) < 0.05
