@@ -65,9 +65,19 @@ def _reason(res) -> str:
     return text
 
 
+#: Largest plant whose LQR/LQG bounds the child computes: the LQG cost needs a Lyapunov solve
+#: on the 2n-state closed loop, which at n = 1006 (COMPleib NN18) takes longer than the whole
+#: run budget and would turn a method's finished run into a ``timeout`` row.
+BOUNDS_MAX_N = 300
+
+
 def _bounds(prob) -> dict:
     import lmi_sof
 
+    if prob.n > BOUNDS_MAX_N:
+        return {"lqr": float("nan"), "lqg": float("nan"),
+                "lqg_reason": f"not computed: n = {prob.n} > {BOUNDS_MAX_N} (2n-state Lyapunov "
+                              "solve of the LQG cost exceeds the run budget)"}
     try:
         b = lmi_sof.bounds(prob)
         return {"lqr": float(b.lqr), "lqg": float(b.lqg),
