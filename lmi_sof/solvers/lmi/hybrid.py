@@ -196,10 +196,8 @@ def _phase2(ctx: Context, sd: ScaledData, X: np.ndarray, *, accelerate: bool
     G_cur = ctx.best.Gs
     nit = fails = 0
     while True:
-        if ctx.out_of_sdps():
-            return Status.MAX_ITERATIONS, f"SDP cap {ctx.max_sdp} reached", nit
-        if ctx.out_of_time():
-            return Status.TIME_LIMIT, f"time limit {ctx.time_limit:g} s reached", nit
+        if (stop := ctx.budget_stop()) is not None:
+            return *stop, nit
         step.margin = ctx.margin * MARGIN_REDUCTION ** -ctx.margin_level
         step.set_point(X)
         out = ctx.run_sdp(step.sdp, phase="ccp")

@@ -365,10 +365,8 @@ def _sdp_phase2(ctx: Context, sd: ScaledData, X: np.ndarray, *, max_steps: int
     while True:
         if nit >= max_steps:
             return Status.MAX_ITERATIONS, f"convex-step cap {max_steps} reached", nit
-        if ctx.out_of_sdps():
-            return Status.MAX_ITERATIONS, f"SDP cap {ctx.max_sdp} reached", nit
-        if ctx.out_of_time():
-            return Status.TIME_LIMIT, f"time limit {ctx.time_limit:g} s reached", nit
+        if (stop := ctx.budget_stop()) is not None:
+            return *stop, nit
         step.set_point(X)
         out = ctx.run_sdp(step.sdp, phase="ccp")
         nit += 1

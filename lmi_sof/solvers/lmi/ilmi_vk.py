@@ -115,10 +115,8 @@ def _alternate(ctx: Context, sd: ScaledData) -> tuple[Status, str, int]:
     nit = 0
     while True:
         for phase in ("vk-P", "vk-K"):
-            if ctx.out_of_sdps():
-                return Status.MAX_ITERATIONS, f"SDP cap {ctx.max_sdp} reached", nit
-            if ctx.out_of_time():
-                return Status.TIME_LIMIT, f"time limit {ctx.time_limit:g} s reached", nit
+            if (stop := ctx.budget_stop()) is not None:
+                return *stop, nit
             if phase == "vk-P":
                 pstep.set_gain(Gs)
                 out = ctx.run_sdp(pstep.sdp, phase=phase)

@@ -153,6 +153,14 @@ class Context:
         """Whether the SDP cap is reached."""
         return self.nsdp >= self.max_sdp
 
+    def budget_stop(self) -> tuple[Status, str] | None:
+        """``(status, message)`` when the SDP cap or the time budget is used up, else ``None``."""
+        if self.out_of_sdps():
+            return Status.MAX_ITERATIONS, f"SDP cap {self.max_sdp} reached"
+        if self.out_of_time():
+            return Status.TIME_LIMIT, f"time limit {self.time_limit:g} s reached"
+        return None
+
     def run_sdp(self, sdp: SDP, *, phase: str | None = None,
                 retry_on: tuple[str, ...] | None = None) -> SDPOutcome:
         """Solve one SDP and count it; retry a failure once with :data:`CLARABEL_RETRY_SETTINGS`.
