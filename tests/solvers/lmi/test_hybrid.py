@@ -177,7 +177,7 @@ def test_solver_iteration_cap_is_a_status():
 
 def test_time_limit():
     prob = lmi_sof.models.random_problem(10, 2, 3, seed=7)
-    res = lmi_sof.solve(prob, "ilmi-ls", time_limit=0.01)
+    res = lmi_sof.solve(prob, "ilmi-ls", time_limit=0)
     assert res.status == Status.TIME_LIMIT
 
 

@@ -42,4 +42,4 @@ def test_vk_statuses():
                                np.eye(2))
     assert lmi_sof.solve(ns, "ilmi-vk").status == Status.NO_STABILIZING_GAIN
     big = lmi_sof.models.random_problem(10, 2, 3, seed=7)
-    assert lmi_sof.solve(big, "ilmi-vk", time_limit=0.01).status == Status.TIME_LIMIT
+    assert lmi_sof.solve(big, "ilmi-vk", time_limit=0).status == Status.TIME_LIMIT
