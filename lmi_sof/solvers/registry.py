@@ -267,6 +267,10 @@ _LMI_ILMI = (
     OptionInfo("accelerate", True, "bool", "Anderson extrapolation of the linearisation "
                "point (every iterate still a convex-step solution)."),
     OptionInfo("anderson_depth", 5, "int", "Memory of the Anderson mixing.", low=1),
+    OptionInfo("tau", "auto", "any", "Splitting T = tau R of the Riccati steps: a number in "
+               "[1, 1e4] (1: the classical step; tau > 1 adds a proximal term on the gain "
+               "and divides the linearisation gap by tau) or 'auto' (chosen at every step "
+               "from the step's Hessian parts)."),
     OptionInfo("max_steps", 2000, "int", "Cap on the number of phase-2 convex steps.", low=1),
     OptionInfo("max_sdp", 300, "int", "Cap on the number of SDPs (phase 1 and SDP steps).",
                low=1),

@@ -31,15 +31,30 @@ convex step with that step's certificate; a step whose bound is not below the la
 accepted bound is rejected (memory cleared) and the plain step is taken instead, so
 the bound history is monotone.
 
+Splitting (``tau``): the Riccati steps complete the square with ``T = τ R``
+(:mod:`lmi_sof.solvers.lmi.riccati_step`, "Proximal family"): the linearisation gap
+``(P - X) S (P - X)`` is divided by ``τ`` and a proximal term ``(τ - 1) C'(G - G_c)'R
+(G - G_c)C`` centred at the step's start gain is added; every such step is still a
+convex majorant, tight at the start. ``τ = 1`` is the classical step. On lightly damped
+models with cheap control the classical gap is large: its step is short, and far from
+the optimum its minimiser sits on the boundary of the step's domain, which the inner
+Newton method approaches slowly. ``tau="auto"`` (default) picks, at the start of each
+step, the ``τ`` with the smallest predicted contraction factor from the three parts of
+that step's Hessian (:mod:`lmi_sof.solvers.lmi.splitting`; no extra solve), and at least
+twice the last ``τ`` after a step whose line search met the domain boundary (halving
+that floor after each step that did not). Measured: HE1-lq plain steps 1128 -> 147,
+HE1-h2 3356 -> 267; the aircraft 132 -> 35 steps; the CRM converges (the classical step
+was 23 % above the optimum after 600 s).
+
 Stopping rule: the accepted bound decreased by at most ``tol`` relative to the bound
 over the last ``patience`` accepted steps (scale-invariant), or ``max_steps``,
 ``max_sdp`` or ``time_limit`` (checked between inner iterations too).
 
 Every accepted iterate is certified by :func:`~lmi_sof.solvers.lmi.certify.certify`
-(Cholesky of ``P + τ ||P|| I`` and of ``-(A_cl'P + P A_cl + W1) + τ s I``, one stated
-tolerance ``τ = cert_rtol`` relative to ``||P||`` and to ``s = ||P|| ||A_cl|| + ||W1||``; a
-``P`` that is only semidefinite within ``τ`` also needs a Hurwitz closed loop); the history
-column ``strict`` says whether both factorisations also succeeded with ``τ = 0``
+(Cholesky of ``P + δ ||P|| I`` and of ``-(A_cl'P + P A_cl + W1) + δ s I``, one stated
+tolerance ``δ = cert_rtol`` relative to ``||P||`` and to ``s = ||P|| ||A_cl|| + ||W1||``; a
+``P`` that is only semidefinite within ``δ`` also needs a Hurwitz closed loop); the history
+column ``strict`` says whether both factorisations also succeeded with ``δ = 0``
 (``info["strict_certificates"]`` counts them, ``info["semidefinite_certificates"]`` the
 accepted ones whose ``P`` is singular up to rounding: on models with states the
 performance output does not observe the step's ``P`` is singular there, and the rounding
@@ -67,6 +82,7 @@ from .phases import (
 )
 from .riccati_step import RiccatiConvexStep, riccati_reason
 from .sdp_step import ConvexConcaveSDP
+from .splitting import TAU_MAX, choose_tau
 
 __all__ = ["ilmi", "AndersonMixer"]
 
@@ -124,7 +140,8 @@ def ilmi(problem, G0=None, *, frame=None, step: str = "auto",
          solver: str = "CLARABEL", margin: float = 1e-8,
          riccati_margin: float = 1e-12, inner_tol: float = 1e-13, verbose: bool = False,
          fallback: bool = True, cao_max_outer: int = 10, scaling: bool = True,
-         cert_rtol: float = DEFAULT_RTOL, solver_options: dict | None = None) -> SOFResult:
+         cert_rtol: float = DEFAULT_RTOL, solver_options: dict | None = None,
+         tau: float | str = "auto") -> SOFResult:
     """Iterative-LMI SOF design: every iterate the solution of a certified convex step.
 
     Parameters
@@ -143,6 +160,12 @@ def ilmi(problem, G0=None, *, frame=None, step: str = "auto",
         ``linearise="lyapunov"`` only).
     anderson_depth : int
         Memory of the Anderson mixing.
+    tau : float or "auto"
+        Splitting ``T = τ R`` of the Riccati steps (module docstring): a number in
+        ``[1, 1e4]`` fixes it (``1`` is the classical linearised step); ``"auto"``
+        chooses it at the start of every step from the step's own Hessian parts
+        (:func:`~lmi_sof.solvers.lmi.splitting.choose_tau`), at least twice the last
+        ``τ`` after a step whose minimiser sat on its domain's boundary.
     max_steps : int
         Cap on the number of phase-2 convex steps.
     max_sdp : int
@@ -185,6 +208,10 @@ def ilmi(problem, G0=None, *, frame=None, step: str = "auto",
         raise OptionError(f"ilmi: step must be one of {STEPS}, got {step!r}")
     if linearise not in LINEARISATIONS:
         raise OptionError(f"ilmi: linearise must be one of {LINEARISATIONS}, got {linearise!r}")
+    if not (tau == "auto" or (isinstance(tau, (int, float)) and not isinstance(tau, bool)
+                              and 1.0 <= tau <= TAU_MAX)):
+        raise OptionError(f"ilmi: tau must be 'auto' or a number in [1, {TAU_MAX:g}], "
+                          f"got {tau!r}")
     if max_steps < 1 or anderson_depth < 1 or not riccati_margin >= 0 or not inner_tol > 0:
         raise OptionError("ilmi: need max_steps >= 1, anderson_depth >= 1, riccati_margin >= 0 "
                           "and inner_tol > 0")
@@ -212,7 +239,7 @@ def ilmi(problem, G0=None, *, frame=None, step: str = "auto",
         status, message, nit = _riccati_phase2(
             ctx, sd, linearise=linearise, accelerate=accelerate and linearise == "lyapunov",
             depth=anderson_depth, max_steps=max_steps, riccati_margin=riccati_margin,
-            inner_tol=inner_tol)
+            inner_tol=inner_tol, tau=tau)
     else:
         status, message, nit = _sdp_phase2(ctx, sd, start.X, max_steps=max_steps)
     return finish(ctx, status=status, message=f"{start.message}; {message}", G0=G0, nit=nit)
@@ -239,8 +266,8 @@ def _lyapunov_point(step: RiccatiConvexStep, G: np.ndarray) -> np.ndarray | None
 
 
 def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate: bool,
-                    depth: int, max_steps: int, riccati_margin: float, inner_tol: float
-                    ) -> tuple[Status, str, int]:
+                    depth: int, max_steps: int, riccati_margin: float, inner_tol: float,
+                    tau: float | str = "auto") -> tuple[Status, str, int]:
     G = ctx.best.Gs
     st = RiccatiConvexStep(sd)
     Acl, _ = st.closed_loop(G)
@@ -252,6 +279,13 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
     ctx.info["riccati_shift"] = st.shift
     ctx.info["riccati_eps"] = st.eps
     mixer = AndersonMixer(depth) if accelerate else None
+    adaptive = tau == "auto"
+    tau_now = 1.0 if adaptive else float(tau)
+    floor = [1.0]
+
+    def rule(parts):
+        t, ctx.info["predicted_rate"] = choose_tau(parts)
+        return min(max(t, floor[0]), TAU_MAX)
     bounds = [ctx.best.bound]
     best_theta = sd.theta_of(G)
     x, X, mixed = best_theta, _lyapunov_point(st, G), False
@@ -263,8 +297,12 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
             return Status.MAX_ITERATIONS, f"convex-step cap {max_steps} reached", nit
         if ctx.out_of_time():
             return Status.TIME_LIMIT, f"time limit {ctx.time_limit:g} s reached", nit
-        st.set_point(X)
-        sol = st.minimise(x, rtol=inner_tol, expired=ctx.out_of_time)
+        # the proximal centre is the gain whose Lyapunov matrix X is (or the last iterate,
+        # whose certificate X is): the step is tight there, so the bound cannot increase
+        center = sd.gain_of(x if linearise == "lyapunov" else best_theta)
+        st.set_point(X, center=center, tau=tau_now)
+        sol = st.minimise(x, rtol=inner_tol, expired=ctx.out_of_time,
+                          choose_tau=rule if adaptive else None)
         nit += 1
         ctx.info["nlyap"] = st.nsolve + st.nschur
         if sol.expired:
@@ -279,12 +317,12 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
             if not cert.ok:
                 ctx.n_violations += 1
                 ctx.max_violation = max(ctx.max_violation, max(cert.riccati_residual, 0.0))
-                _row(ctx, nit, sol, cert, kind, False)
+                _row(ctx, nit, sol, cert, kind, False, sol.tau)
                 return (Status.UNCERTIFIED, f"convex step {nit}: its certificate failed the "
                         f"Cholesky check ({cert.message}); returning the last certified "
                         "iterate", nit)
         if cert is None or cert.bound > bounds[-1]:
-            _row(ctx, nit, sol, cert, "rejected" if mixed else kind, False)
+            _row(ctx, nit, sol, cert, "rejected" if mixed else kind, False, sol.tau)
             if not mixed:
                 # a plain step from the last accepted point cannot increase the bound
                 # except by rounding: the bound has reached its floating-point floor
@@ -308,7 +346,11 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
         ctx.best = Iterate(Gs=pt.G, Ps=pt.P, G_hat=sd.physical(pt.G), bound=cert.bound,
                            J=cert.J, cert=cert, P_phys=sd.P_physical(pt.P))
         bounds.append(cert.bound)
-        _row(ctx, nit, sol, cert, kind, True)
+        _row(ctx, nit, sol, cert, kind, True, sol.tau)
+        if adaptive:
+            # a step whose line search left the domain had its minimiser at the domain's
+            # boundary: the linearisation gap, not the curvature, limited it
+            floor[0] = 2.0 * sol.tau if sol.infeasible_trials else max(1.0, floor[0] / 2.0)
         tx = pt.theta
         if _stalled(bounds, ctx.tol, ctx.patience):
             return (Status.CONVERGED, f"bound decreased by at most {ctx.tol:g} (relative) over "
@@ -328,7 +370,8 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
         X = _lyapunov_point(st, sd.gain_of(x))
 
 
-def _row(ctx: Context, nit: int, sol, cert, kind: str, accepted: bool) -> None:
+def _row(ctx: Context, nit: int, sol, cert, kind: str, accepted: bool,
+         tau: float = 1.0) -> None:
     best = ctx.best
     pt = sol.point
     row = {
@@ -347,11 +390,14 @@ def _row(ctx: Context, nit: int, sol, cert, kind: str, accepted: bool) -> None:
         "solver_iterations": 0, "time": ctx.elapsed(), "retry": None, "margin_level": 0,
         "nlyap": ctx.info.get("nlyap", 0),
         "strict": bool(cert.strict) if cert is not None else False,
+        "tau": tau,
     }
     ctx.history.append(row)
     if ctx.verbose:
         print(f"[ilmi] riccati {nit:5d} {kind:>8s} bound {best.bound:.12g} J {best.J:.12g} "
-              f"inner {sol.inner_iterations} t {row['time']:.2f}s")
+              f"inner {sol.inner_iterations} ev {sol.evaluations} out {sol.infeasible_trials} "
+              f"tau {tau:.3g} "
+              f"t {row['time']:.2f}s")
 
 
 # ------------------------------------------------------------------ SDP path

@@ -56,6 +56,31 @@ Each convex step is minimised by a damped Newton method on ``φ_X`` (backtrackin
 on ``φ``, eigenvalue floor on the Hessian), ``O(k n^3)`` per inner iteration with
 ``k`` free parameters instead of an SDP in ``n(n+1)/2 + k`` variables.
 
+Proximal family (splitting ``T = τ R``, ``τ >= 1``)
+-------------------------------------------------
+The completion of the square above splits the bilinear term with ``R``; any ``T ⪰ R``
+does as well: with ``M = PB + N`` and ``K = G C``,
+
+    A_cl'P + P A_cl + W1(G) = A'P + PA + Qxx + (M' - TK)'T^-1(M' - TK)
+                              - M T^-1 M' + K'(R - T)K,
+
+and both ``-M T^-1 M'`` (concave in ``P``) and ``K'(R - T)K`` (concave in ``K``) are
+replaced by their tangents, at ``X`` and at a centre gain ``G_c``. The step becomes
+
+    A_cl'P + P A_cl + W1(G) + (P - X) B T^-1 B'(P - X)
+                            + C'(G - G_c)'(T - R)(G - G_c)C + ε I <= 0,          (3)
+
+again jointly convex, again a majorant of the true inequality, tight at
+``(G_c, P(G_c))`` when ``X = P(G_c)``. For fixed ``G`` it is the Riccati inequality of
+(2) with ``S -> S / τ`` and ``Q_X -> Q_X + (τ - 1) C'(G - G_c)'R(G - G_c)C``, so the same
+elimination applies; in the derivatives ``E -> E + (τ - 1) R (G - G_c) C``, the
+``R``-term of the Hessian is multiplied by ``τ`` and the ``S``-term divided by it.
+``τ = 1`` is the classical step; a larger ``τ`` trades the linearisation gap (which
+also bounds the step's domain: the minimiser of the classical step sits on that
+boundary on the CRM model far from the optimum) for a proximal term on the gain;
+``τ -> ∞`` is a proximal-gradient step. The choice of ``τ`` is in
+:mod:`~lmi_sof.solvers.lmi.splitting`. The SDP form of (3) is the oracle of the tests.
+
 Where the reduction does not hold the SDP path is used (the caller states why):
 ``D21 != 0`` makes ``W3`` depend on ``G`` and ``tr(W3(G) P-(G))`` is not convex as it
 stands.
@@ -105,6 +130,7 @@ class StepPoint:
     lyap: SchurLyapunov | EigenLyapunov | None = None  # factorisation of Ã = A_cl + S D-
     nk_iterations: int = 0
     _grad: np.ndarray | None = None
+    _parts: tuple | None = None
     _L: np.ndarray | None = None
     _E: np.ndarray | None = None
 
@@ -120,6 +146,9 @@ class StepSolution:
     decrement: float
     message: str
     expired: bool = False
+    tau: float = 1.0
+    #: line-search trials outside the step's domain (the minimiser is near its boundary)
+    infeasible_trials: int = 0
 
 
 class RiccatiConvexStep:
@@ -147,8 +176,11 @@ class RiccatiConvexStep:
         self.eps = float(eps)
         self.shift = float(shift)
         self.path = "auto"
-        self.S = sd.B @ sd.Rinv @ sd.B.T
-        self.S = 0.5 * (self.S + self.S.T)
+        S = sd.B @ sd.Rinv @ sd.B.T
+        self.S_R = 0.5 * (S + S.T)
+        self.S = self.S_R
+        self.tau = 1.0
+        self.center: np.ndarray | None = None
         self.W3 = sd.B1 @ sd.B1.T
         self.dirs = sd.Mmap.T.reshape(sd.k, sd.m, sd.p)
         self.X: np.ndarray | None = None
@@ -157,9 +189,34 @@ class RiccatiConvexStep:
         self.nevals = 0
 
     # ------------------------------------------------------------------ basics
-    def set_point(self, X: np.ndarray) -> None:
-        """Linearise at ``X`` (scaled, symmetric)."""
+    def set_point(self, X: np.ndarray, *, center: np.ndarray | None = None,
+                  tau: float = 1.0) -> None:
+        """Linearise at ``X`` (scaled, symmetric), with the splitting ``T = τ R``.
+
+        ``τ > 1`` needs ``center``, the scaled gain ``G_c`` of the proximal term
+        ``(τ - 1) C'(G - G_c)'R(G - G_c)C`` (module docstring, "Proximal family");
+        ``τ = 1`` is the plain linearised Riccati step.
+        """
+        if not tau >= 1.0:
+            raise ValueError(f"the splitting factor tau must be >= 1, got {tau!r}")
+        if tau > 1.0 and center is None:
+            raise ValueError("tau > 1 needs the centre gain of the proximal term")
         self.X = 0.5 * (X + X.T)
+        self.tau = float(tau)
+        self.center = None if center is None else np.asarray(center, dtype=float)
+        self.S = self.S_R / self.tau
+
+    def _set_tau(self, tau: float) -> None:
+        """Change ``τ`` keeping ``X`` and the centre (before the first step of a solve)."""
+        self.tau = float(tau)
+        self.S = self.S_R / self.tau
+
+    def _prox_gap(self, G: np.ndarray) -> np.ndarray | None:
+        """``(τ - 1) R (G - G_c) C`` (the proximal term's share of ``E``), None if τ = 1."""
+        if self.center is None:
+            return None
+        sd = self.sd
+        return (self.tau - 1.0) * (sd.Quu @ (G - self.center) @ sd.C)
 
     def closed_loop(self, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(A_cl + σ I, W1)`` of a scaled gain."""
@@ -187,6 +244,9 @@ class RiccatiConvexStep:
         Acl, W1 = self.closed_loop(G)
         X = self.X
         QX = Acl.T @ X + X @ Acl + W1 + self.eps * np.eye(self.sd.n)
+        if self.center is not None:
+            dK = (G - self.center) @ self.sd.C
+            QX = QX + (self.tau - 1.0) * (dK.T @ self.sd.Quu @ dK)
         QX = 0.5 * (QX + QX.T)
         scale = np.linalg.norm(QX, 1) + np.linalg.norm(Acl, 1) * np.linalg.norm(X, 1) + 1e-300
         D = None
@@ -265,6 +325,9 @@ class RiccatiConvexStep:
             pt._L = pt.lyap.solve_controllability(self.W3)
             self.nsolve += 1
             pt._E = sd.Quu @ pt.G @ sd.C - sd.Qxu.T - sd.B.T @ pt.P
+            prox = self._prox_gap(pt.G)
+            if prox is not None:
+                pt._E = pt._E + prox
         return pt._L, pt._E
 
     def grad(self, pt: StepPoint) -> np.ndarray:
@@ -318,41 +381,69 @@ class RiccatiConvexStep:
         V = self._B_dP(pt, E)
         CLC = sd.C @ L @ sd.C.T
         Jg = sd.Mmap.T  # rows: vec(Δ_i)
-        T1 = 2.0 * Jg @ np.kron(sd.Quu, CLC) @ Jg.T
+        T1 = 2.0 * self.tau * Jg @ np.kron(sd.Quu, CLC) @ Jg.T
         VL = V @ L  # (k, m, n)
         M = VL @ sd.C.T  # B'Pi L C', (k, m, p)
         Xc = Jg @ M.reshape(k, -1).T  # Xc[j, i] = <Δj, B'Pi L C'>
-        T4 = 2.0 * np.einsum("ab,jbl,ial->ij", sd.Rinv, VL, V)
+        T4 = (2.0 / self.tau) * np.einsum("ab,jbl,ial->ij", sd.Rinv, VL, V)
         H = T1 - 2.0 * (Xc + Xc.T) + T4
+        # the parts at τ = 1, for the choice of the next splitting (``split_parts``)
+        pt._parts = (T1 / self.tau, -2.0 * (Xc + Xc.T), T4 * self.tau)
         return 0.5 * (H + H.T)
 
     # ------------------------------------------------------------ minimiser
     def minimise(self, theta0: np.ndarray, *, D0: np.ndarray | None = None,
-                 rtol: float = 1e-13, maxit: int = 100, expired=None) -> StepSolution:
+                 rtol: float = 1e-13, maxit: int = 100, expired=None,
+                 choose_tau=None) -> StepSolution:
         """Damped Newton on ``φ_X`` from a feasible ``θ0``.
 
         Stops when the Newton decrement ``g'H^-1 g / 2`` is below ``rtol |φ|`` (relative,
         scale-invariant) or no step lowers ``φ``; ``expired()`` is checked before every
         evaluation (the time limit is honoured inside a step).
+
+        ``choose_tau(parts) -> τ``: choose the splitting from the Hessian parts at ``θ0``
+        before the first Newton step. At ``θ0 = G_c`` with ``X = P(G_c)`` (``D- = 0``)
+        ``φ_X`` and its gradient do not depend on ``τ``, only the Hessian does
+        (``τ A + cross + B / τ``), so the choice costs nothing.
         """
         pt = self.evaluate(theta0, D0)
         nev = 1
+        blocked = 0
+
+        def out(pt, it, conv, dec, msg, **kw):
+            return StepSolution(pt, it, nev, conv, dec, msg, tau=self.tau,
+                                infeasible_trials=blocked, **kw)
+
         if not pt.feasible:
-            return StepSolution(pt, 0, nev, False, np.inf, "start point infeasible for the step")
+            return out(pt, 0, False, np.inf, "start point infeasible for the step")
         dec = np.inf
         t_last = 1.0
         for it in range(maxit):
             if self.sd.k == 0:
-                return StepSolution(pt, it, nev, True, 0.0, "no free parameter")
+                return out(pt, it, True, 0.0, "no free parameter")
             g = self.grad(pt)
             H = self.hess(pt)
+            if it == 0 and choose_tau is not None and self.center is not None:
+                A, cross, B = pt._parts
+                old = self.tau
+                self._set_tau(choose_tau(pt._parts))
+                if self.tau != old and np.linalg.norm(pt.D) > 1e-12 * np.linalg.norm(self.X):
+                    # D- != 0 at the start (X is not P(θ0)): φ_X depends on τ there
+                    pt = self.evaluate(theta0, D0)
+                    nev += 1
+                    if not pt.feasible:
+                        return out(pt, 0, False, np.inf, "start point infeasible for the step")
+                    g, H = self.grad(pt), self.hess(pt)
+                else:
+                    H = self.tau * A + cross + B / self.tau
+                    H = 0.5 * (H + H.T)
             lam, U = np.linalg.eigh(H)
             floor = max(lam[-1], 1e-300) * 1e-12
             lam = np.maximum(lam, floor)
             step = -U @ ((U.T @ g) / lam)
             dec = float(-g @ step) / 2.0
             if dec <= rtol * abs(pt.phi):
-                return StepSolution(pt, it, nev, True, dec, "Newton decrement below tolerance")
+                return out(pt, it, True, dec, "Newton decrement below tolerance")
             dD = self._dD(pt, step)
             # start where the last search ended (x2): near the domain boundary full steps
             # are infeasible for several iterations, and each infeasible trial costs a
@@ -361,8 +452,11 @@ class RiccatiConvexStep:
             new = None
             for _ in range(60):
                 if expired is not None and expired():
-                    return StepSolution(pt, it, nev, False, dec, "time limit inside the step",
-                                        expired=True)
+                    return out(pt, it, False, dec, "time limit inside the step", expired=True)
+                if t * dec <= rtol * abs(pt.phi):
+                    # the predicted decrease is below the tolerance: the minimiser is on the
+                    # boundary of the step's domain within rounding of the current point
+                    break
                 # Newton–Kleinman warm start: the first-order prediction D + t dD[step]
                 cand = self.evaluate(pt.theta + t * step, [pt.D + t * dD, pt.D])
                 nev += 1
@@ -374,11 +468,12 @@ class RiccatiConvexStep:
                     break
                 # outside the domain the Newton step is often far too long (flat
                 # directions of φ): shrink faster than for an Armijo failure
+                blocked += not cand.feasible
                 t *= 0.5 if cand.feasible else 0.25
             if new is None or not new.phi < pt.phi:
                 if new is not None and new.phi <= pt.phi:
                     pt = new
-                return StepSolution(pt, it + 1, nev, dec <= 1e-8 * abs(pt.phi), dec,
-                                    "no further decrease of the step objective (rounding level)")
+                return out(pt, it + 1, dec <= 1e-8 * abs(pt.phi), dec,
+                           "no further decrease of the step objective (rounding level)")
             pt = new
-        return StepSolution(pt, maxit, nev, False, dec, f"inner Newton cap {maxit} reached")
+        return out(pt, maxit, False, dec, f"inner Newton cap {maxit} reached")

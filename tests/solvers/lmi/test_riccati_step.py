@@ -93,3 +93,81 @@ def test_reason_when_noise_enters_the_measurement():
     assert riccati_reason(scale_problem(base)) is None
     with pytest.raises(ValueError):
         RiccatiConvexStep(sd, eps=0.0)
+
+
+def _proximal_sdp(sd, X, Gc, tau, eps):
+    """The convex step with the splitting ``T = τ R`` written out as an SDP (the oracle).
+
+    ``[[Ω, Ψ_T'], [Ψ_T, -T]] <= 0`` with ``Ψ_T = B'P + N' - T G C`` and
+    ``Ω = A'P + PA + Qxx - F(PB + N)' - (PB + N)F' + F T F' + lin_Kc(K'(R - T)K) + εI``,
+    ``F = (XB + N) T^-1``: its Schur complement is
+    ``A_cl'P + P A_cl + W1 + (P - X)B T^-1 B'(P - X) + (K - Kc)'(T - R)(K - Kc) + εI``.
+    """
+    import cvxpy as cp
+
+    n, m, p = sd.n, sd.m, sd.p
+    T = tau * sd.Quu
+    P = cp.Variable((n, n), symmetric=True)
+    G = cp.Variable((m, p))
+    F = (X @ sd.B + sd.Qxu) @ np.linalg.inv(T)
+    M = P @ sd.B + sd.Qxu
+    K, Kc = G @ sd.C, Gc @ sd.C
+    RT = sd.Quu - T
+    lin = Kc.T @ RT @ K
+    Om = (sd.A.T @ P + P @ sd.A + sd.Qxx - F @ M.T - M @ F.T + F @ T @ F.T
+          + lin + lin.T - Kc.T @ RT @ Kc + eps * np.eye(n))
+    Psi = sd.B.T @ P + sd.Qxu.T - T @ K
+    L = cp.bmat([[Om, Psi.T], [Psi, -T]])
+    cons = [0.5 * (L + L.T) << 0]
+    prob = cp.Problem(cp.Minimize(cp.trace(sd.B1 @ sd.B1.T @ P)), cons)
+    prob.solve(solver="CLARABEL", **TIGHT)
+    return prob.value, G.value, P.value
+
+
+@pytest.mark.parametrize("spec", [(4, 1, 2, 1, 0.8), (5, 2, 2, 2, 0.7)])
+def test_proximal_step_equals_its_sdp(spec):
+    """``τ > 1``: the Riccati elimination still solves the convex step exactly."""
+    n, m, p, seed, shrink = spec
+    sd, G, X = _setup(n, m, p, seed, shrink)
+    tau, eps = 4.0, 1e-9
+    step = RiccatiConvexStep(sd, eps=eps)
+    step.set_point(X, center=G, tau=tau)
+    sol = step.minimise(sd.theta_of(G))
+    assert sol.converged, sol.message
+    value, Gsdp, Psdp = _proximal_sdp(sd, X, G, tau, eps)
+    assert sol.point.phi == pytest.approx(value, rel=1e-7)
+    assert np.linalg.norm(sol.point.G - Gsdp) <= 1e-4 * np.linalg.norm(Gsdp)
+    assert np.linalg.norm(sol.point.P - Psdp) <= 1e-5 * np.linalg.norm(Psdp)
+    # a different step from the plain one (the proximal term is active)
+    plain = RiccatiConvexStep(sd, eps=eps)
+    plain.set_point(X)
+    assert np.linalg.norm(plain.minimise(sd.theta_of(G)).point.G - sol.point.G) > \
+        1e-3 * np.linalg.norm(Gsdp)
+
+
+def test_proximal_step_derivatives_and_majorisation():
+    """Gradient/Hessian of the ``τ`` step by finite differences; the step majorises ``J``."""
+    sd, G, X = _setup(5, 2, 2, 2, 0.7)
+    step = RiccatiConvexStep(sd, eps=1e-10)
+    Gc = 0.9 * G
+    step.set_point(X, center=Gc, tau=3.0)
+    th = sd.theta_of(G)
+    pt = step.evaluate(th)
+    g, H = step.grad(pt), step.hess(pt)
+    h = 1e-6
+    E = np.eye(sd.k)
+    gf = np.array([(step.evaluate(th + h * e).phi - step.evaluate(th - h * e).phi) / (2 * h)
+                   for e in E])
+    Hf = np.array([(step.grad(step.evaluate(th + h * e)) - step.grad(step.evaluate(th - h * e)))
+                   / (2 * h) for e in E])
+    assert np.linalg.norm(g - gf) <= 1e-6 * np.linalg.norm(g)
+    assert np.linalg.norm(H - Hf) <= 1e-5 * np.linalg.norm(H)
+    assert np.linalg.eigvalsh(H)[0] > 0
+    # the eliminated P satisfies the true Lyapunov inequality: tr(W3 P) >= J(G)
+    Acl, W1 = step.closed_loop(pt.G)
+    Lam = np.linalg.eigvalsh(Acl.T @ pt.P + pt.P @ Acl + W1)
+    assert Lam.max() <= 1e-10 * np.abs(W1).max()
+    with pytest.raises(ValueError, match="tau"):
+        step.set_point(X, tau=0.5)
+    with pytest.raises(ValueError, match="centre"):
+        step.set_point(X, tau=2.0)
