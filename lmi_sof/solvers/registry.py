@@ -68,6 +68,8 @@ class OptionInfo:
     choices: tuple | None = None
     nullable: bool = False
     casefold: bool = False
+    #: words accepted besides a number of ``kind`` (e.g. ``("auto",)``)
+    words: tuple = ()
 
     def expected(self) -> str:
         """The accepted values, in words (used in error messages)."""
@@ -82,6 +84,8 @@ class OptionInfo:
                 text += f" {'>' if self.low_open else '>='} {self.low:g}"
             elif self.high is not None:
                 text += f" <= {self.high:g}"
+        if self.words:
+            text = " or ".join([*(repr(w) for w in self.words), text])
         return text + (" or None" if self.nullable else "")
 
     def check(self, value, *, method: str = "") -> Any:
@@ -99,6 +103,10 @@ class OptionInfo:
         kind = self.kind
         if kind == "any":
             return value
+        if self.words and isinstance(value, str):
+            if value in self.words:
+                return value
+            raise bad()
         if kind == "bool":
             # numpy bools are bools; 0/1 are not (a typo like fallback=2 must not pass)
             if isinstance(value, bool) or type(value).__name__ == "bool_":
@@ -267,10 +275,10 @@ _LMI_ILMI = (
     OptionInfo("accelerate", True, "bool", "Anderson extrapolation of the linearisation "
                "point (every iterate still a convex-step solution)."),
     OptionInfo("anderson_depth", 5, "int", "Memory of the Anderson mixing.", low=1),
-    OptionInfo("tau", "auto", "any", "Splitting T = tau R of the Riccati steps: a number in "
+    OptionInfo("tau", "auto", "float", "Splitting T = tau R of the Riccati steps: a number in "
                "[1, 1e4] (1: the classical step; tau > 1 adds a proximal term on the gain "
                "and divides the linearisation gap by tau) or 'auto' (chosen at every step "
-               "from the step's Hessian parts)."),
+               "from the step's Hessian parts).", low=1.0, high=1e4, words=("auto",)),
     OptionInfo("max_steps", 2000, "int", "Cap on the number of phase-2 convex steps.", low=1),
     OptionInfo("max_sdp", 300, "int", "Cap on the number of SDPs (phase 1 and SDP steps).",
                low=1),
@@ -313,8 +321,9 @@ _ROWS = (
                          "modification, relative to max |lambda|.", low=0.0, high=1.0),
               OptionInfo("continuation", "shift", "str", "'weight' adds a control-weight "
                          "homotopy after stabilisation.", choices=("shift", "weight")),
-              OptionInfo("starts", "auto", "any", "Random starts of the G0=None search: "
-                         "'auto' (6 for n <= 30, 2 for n <= 150, 0 above) or an integer."),
+              OptionInfo("starts", "auto", "int", "Random starts of the G0=None search: "
+                         "'auto' (6 for n <= 30, 2 for n <= 150, 0 above) or an integer.",
+                         low=0, words=("auto",)),
               OptionInfo("seed", 0, "int", "Seed of the search's random starts."),
               OptionInfo("executor", None, "any", "concurrent.futures.Executor running the "
                          "search's polishes in parallel.", nullable=True),

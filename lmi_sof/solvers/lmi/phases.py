@@ -470,17 +470,22 @@ def _large_start(ctx: Context, sd: ScaledData) -> Start:
         st.message = (f"phase 1: n = {sd.n} > {SDP_PHASE1_MAX_N}, open-loop stable plant: "
                       f"{st.message}")
         return st
-    from ..descent.common import start_parameters
-
-    theta, init = start_parameters(pr, None, time_limit=ctx.time_left())
-    if theta is None:
-        return Start(None, init.status, f"phase 1 (shift continuation, n = {sd.n}): "
-                     f"{init.message}", "continuation")
-    Gs = sd.to_scaled_gain(pr.transformed_gain(pr.parametrization.gain(theta)))
-    st = _start_from_gain(ctx, sd, sd.gain_of(sd.theta_of(Gs)), "continuation",
-                          "the shift-continuation gain")
+    st = _continuation_start(ctx, sd)
     st.message = f"phase 1: n = {sd.n} > {SDP_PHASE1_MAX_N}: {st.message}"
     return st
+
+
+def _continuation_start(ctx: Context, sd: ScaledData) -> Start:
+    """The shift continuation of the descent methods (Lyapunov solves only), certified."""
+    from ..descent.common import start_parameters
+
+    pr = ctx.problem
+    theta, init = start_parameters(pr, None, time_limit=ctx.time_left())
+    if theta is None:
+        return Start(None, init.status, f"shift continuation: {init.message}", "continuation")
+    Gs = sd.to_scaled_gain(pr.transformed_gain(pr.parametrization.gain(theta)))
+    return _start_from_gain(ctx, sd, sd.gain_of(sd.theta_of(Gs)), "continuation",
+                            "the shift-continuation gain")
 
 
 def initialise(ctx: Context, sd: ScaledData, G0, lqr, *, fallback: bool,
@@ -552,6 +557,16 @@ def initialise(ctx: Context, sd: ScaledData, G0, lqr, *, fallback: bool,
     notes.append(start.message)
     start = _cao(ctx, su, Xsu, max_outer=cao_max_outer, real=sd)
     start.message = f"phase 1: {'; '.join(notes)}; surrogate: {start.message}"
+    if start.status is None or start.status == Status.TIME_LIMIT:
+        return start
+    # every LMI route failed: the shift continuation of the descent methods gives a
+    # stabilising gain from Lyapunov solves alone (item 5 of the method's contract: the
+    # phase-1 SDPs fail in the solver or are infeasible on badly conditioned plants,
+    # which says nothing about whether a stabilising SOF exists)
+    cont = _continuation_start(ctx, sd)
+    if cont.status is None:
+        cont.message = f"{start.message}; {cont.message} (LMI phase 1 failed)"
+        return cont
     statuses = {h["solver_status"] for h in ctx.history}
     if start.status == Status.NO_STABILIZING_GAIN and not statuses & {
             "optimal", "optimal_inaccurate", "infeasible", "infeasible_inaccurate"}:
@@ -559,6 +574,7 @@ def initialise(ctx: Context, sd: ScaledData, G0, lqr, *, fallback: bool,
         start.status = Status.SOLVER_ERROR
         start.message = (f"phase 1: every SDP failed in the solver (statuses "
                          f"{sorted(statuses)}); {start.message}")
+    start.message = f"{start.message}; {cont.message}"
     return start
 
 
