@@ -93,10 +93,10 @@ def _add_run_options(p: argparse.ArgumentParser, command: str) -> None:
     g.add_argument("--preset", choices=sorted(PRESETS), default=None,
                    help="start from a named configuration that writes the committed table "
                         "of the same name: 'main' (the default comparison: HE1, a COMPleib "
-                        "subset, aircraft, CRM, every method, starts 0,1, timeout 30 s), "
+                        "subset, aircraft, CRM, every method, starts 0,1, timeout 120 s), "
                         "'sweep' (all 62 COMPleib x newton, ilmi, bfgs, anderson-moore, "
                         "timeout 60 s), 'heavy' (aircraft and CRM with newton, ilmi, "
-                        "ilmi-ls, timeout 180 s, one at a time), 'weights' (control-weight "
+                        "ilmi[tau=1.0], ilmi-ls, timeout 600 s), 'weights' (control-weight "
                         "sweep on aircraft and CRM, descent methods); other options override "
                         "it")
     g.add_argument("--cases", action="append", metavar="LIST",

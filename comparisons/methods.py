@@ -38,6 +38,11 @@ HARNESS_OPTIONS = frozenset({"max_n", "max_nvar"})
 #: with n = 20 takes about 0.1-1 s, the count grows with n, and the budget is per run.
 SDP_SIZE_CAP = 20
 
+#: SDP methods the cap does not apply to: ``ilmi`` solves its phase-2 steps by Riccati
+#: elimination when ``D21 = 0`` (no SDP) and runs its phase-1 SDP only up to 40 states;
+#: the per-run budget bounds the rest (the aircraft converges in ~15 s, the CRM in ~50 s).
+UNCAPPED = ("ilmi",)
+
 
 class ConfigError(ValueError):
     """A bad case, method, option or number on the command line (one-line message)."""
@@ -91,6 +96,12 @@ class MethodSpec:
             return self.name
         body = ",".join(f"{k}={format_value(v)}" for k, v in sorted(self.options.items()))
         return f"{self.name}[{body}]"
+
+    @property
+    def variant(self) -> str:
+        """The label without harness options: what the method computes (``ilmi[max_n=20]``
+        and ``ilmi`` are one variant, ``ilmi[tau=1.0]`` another)."""
+        return MethodSpec(self.name, self.solve_options).label
 
     @property
     def solve_options(self) -> dict:
@@ -175,8 +186,9 @@ def method_table() -> dict:
 def display_rank(name: str) -> tuple:
     """Sort key of a method name (or label) in tables and legends."""
     base = name.split("[")[0]
-    return (DISPLAY_ORDER.index(base), "") if base in DISPLAY_ORDER else (len(DISPLAY_ORDER),
-                                                                           base)
+    variant = "" if name == base else name  # variants after the plain method
+    return (DISPLAY_ORDER.index(base), variant) if base in DISPLAY_ORDER else \
+        (len(DISPLAY_ORDER), base, variant)
 
 
 def method_names() -> list[str]:
@@ -186,19 +198,22 @@ def method_names() -> list[str]:
 
 def _capped(name: str, table: dict) -> str:
     caps = getattr(table[name], "capabilities", frozenset())
-    return f"{name}[max_n={SDP_SIZE_CAP}]" if "needs_sdp_solver" in caps else name
+    capped = "needs_sdp_solver" in caps and name not in UNCAPPED
+    return f"{name}[max_n={SDP_SIZE_CAP}]" if capped else name
 
 
 def method_groups() -> dict[str, tuple[str, ...]]:
     """Named method sets built from the method table.
 
-    ``all`` and ``main``: every method, the SDP methods capped at :data:`SDP_SIZE_CAP`
-    states (on the regional aircraft, 115 states, one ILMI run takes minutes and
-    ``ilmi-ls`` holds about 8 GB, so the LMI methods meet the aircraft and the CRM in
-    ``heavy``); ``sweep``: Newton, ILMI (capped) and two baselines; ``heavy``: Newton
-    (the time reference), ``ilmi`` and ``ilmi-ls``, uncapped (``ilmi-vk``, the classic
-    alternation, stalls at non-stationary points already on the small cases and is left
-    out there); ``descent``: every method that needs no SDP solver.
+    ``all`` and ``main``: every method, the SDP methods except :data:`UNCAPPED` capped at
+    :data:`SDP_SIZE_CAP` states (every step of ``ilmi-ls``/``ilmi-vk`` is an SDP; they
+    refuse more than 60 states themselves, so they meet the aircraft and the CRM only in
+    ``heavy``, as ``unsupported`` rows); ``sweep``: Newton, ILMI and two baselines;
+    ``heavy``: Newton (the time reference), ``ilmi``, ``ilmi[tau=1.0]`` (the classical
+    splitting, to show what the adaptive one buys at scale) and ``ilmi-ls``, uncapped
+    (``ilmi-vk``, the classic alternation, stalls at non-stationary points already on the
+    small cases and is left out there); ``descent``: every method that needs no SDP
+    solver.
     """
     table = method_table()
     names = sorted(table, key=display_rank)
@@ -210,7 +225,8 @@ def method_groups() -> dict[str, tuple[str, ...]]:
     sweep = [n for n in ("newton", "ilmi", "bfgs", "anderson-moore") if n in table]
     return {"all": every, "main": every,
             "sweep": tuple(_capped(n, table) for n in sweep),
-            "heavy": tuple(n for n in names if n in ("newton", "ilmi", "ilmi-ls")),
+            "heavy": tuple(lab for n in names if n in ("newton", "ilmi", "ilmi-ls")
+                           for lab in ((n, "ilmi[tau=1.0]") if n == "ilmi" else (n,))),
             "descent": tuple(n for n in names if not sdp(n))}
 
 

@@ -320,7 +320,7 @@ def headline(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
         initialisation) where present.
     """
     from .cases import HEADLINE_CASES
-    from .methods import display_rank
+    from .methods import display_rank, parse_method
 
     recs = []
     for case in HEADLINE_CASES:
@@ -335,7 +335,7 @@ def headline(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
         methods = sorted({m for r in parts.values() for m in r["method"]},
                          key=lambda m: display_rank(str(m)))
         for m in methods:
-            base = str(m).split("[")[0]
+            base = parse_method(str(m)).variant
             if base in seen:
                 continue
             for tname, r in parts.items():

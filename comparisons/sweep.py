@@ -32,15 +32,16 @@ LOCAL = "results/local"
 
 #: Named configurations; each writes the committed table of the same name under ``results/``.
 #: ``main``: the default comparison (HE1 both weightings, a COMPleib subset, the regional
-#: aircraft, the CRM; every method, SDP methods up to the aircraft's size).
+#: aircraft, the CRM; every method, ``ilmi-ls``/``ilmi-vk`` up to 20 states); 120 s a run
+#: (``ilmi`` on the CRM takes ~50 s on a quiet machine, every other run < 20 s).
 #: ``sweep``: all 62 COMPleib problems x Newton, ILMI and two baselines.
-#: ``heavy``: the aircraft and the CRM (277 states) with Newton and the ILMI methods: one
-#: run per core, each with up to 12 GiB (``ilmi-ls`` on the 115-state aircraft holds about
-#: 8.3 GB) and 600 s (``ilmi`` needs 74-520 s on the aircraft depending on the load).
+#: ``heavy``: the aircraft and the CRM (277 states) with Newton, ``ilmi``, the classical
+#: splitting ``ilmi[tau=1.0]`` (23 % above the optimum on the CRM after 600 s) and
+#: ``ilmi-ls`` (refuses n > 60 itself): one run per core, each with up to 12 GiB and 600 s.
 #: ``weights``: the aircraft and the CRM under control weights x0.1, x1, x10 (descent methods).
 PRESETS: dict[str, dict] = {
     "main": {"table": "main", "cases": ["default"], "methods": ["main"], "starts": [0, 1],
-             "timeout": 30.0, "jobs": 2},
+             "timeout": 120.0, "jobs": 2},
     "sweep": {"table": "sweep", "cases": ["compleib"], "methods": ["sweep"], "starts": [0],
               "timeout": 60.0, "jobs": 2},
     "heavy": {"table": "heavy", "cases": ["aircraft", "crm"], "methods": ["heavy"],

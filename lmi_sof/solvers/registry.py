@@ -247,6 +247,10 @@ BASELINE_TOL = 1e-7
 
 _LMI_COMMON = (
     OptionInfo("max_sdp", 300, "int", "Cap on the number of SDPs (all phases).", low=1),
+    OptionInfo("sdp_max_n", 60, "int", "Largest state dimension for which the run starts: "
+               "every phase-2 step is an SDP with a PSD block of order n + m (measured: "
+               "8.3 GB and over 600 s per step at n = 115, a 12.4 GB allocation failure at "
+               "n = 277); larger problems return status 'unsupported' at once.", low=1),
     OptionInfo("tol", 1e-7, "float", "Stop when the certified bound decreased by at most tol "
                "(relative) over the last `patience` steps.", low=0.0),
     OptionInfo("patience", 3, "int", "Steps over which the bound decrease is measured.", low=1),

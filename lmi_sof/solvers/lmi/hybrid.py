@@ -40,6 +40,7 @@ from .phases import (
     finish,
     make_context,
     predicted_decrease,
+    sdp_size_stop,
     start_run,
 )
 from .sdp_step import ConvexConcaveSDP
@@ -52,7 +53,7 @@ def ilmi_ls(problem, G0=None, *, frame=None, max_sdp: int = 300, tol: float = 1e
             solver: str = "CLARABEL", margin: float = 1e-8,
             verbose: bool = False, fallback: bool = True, cao_max_outer: int = 10,
             scaling: bool = True, cert_rtol: float = DEFAULT_RTOL,
-            solver_options: dict | None = None) -> SOFResult:
+            solver_options: dict | None = None, sdp_max_n: int = 60) -> SOFResult:
     """SDP-preconditioned descent: convex–concave SDP steps, Anderson + line search on ``J``.
 
     Parameters
@@ -102,6 +103,8 @@ def ilmi_ls(problem, G0=None, *, frame=None, max_sdp: int = 300, tol: float = 1e
     ctx = make_context(problem, "ilmi-ls", max_sdp=max_sdp, tol=tol, patience=patience,
                        frame=frame, solver=solver, margin=margin,
                        cert_rtol=cert_rtol, verbose=verbose, solver_options=solver_options)
+    if (done := sdp_size_stop(ctx, G0, sdp_max_n)) is not None:
+        return done
     sd, start, done = start_run(ctx, G0, scaling=scaling, fallback=fallback,
                                 cao_max_outer=cao_max_outer)
     if done is not None:

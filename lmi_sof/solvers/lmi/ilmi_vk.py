@@ -22,7 +22,7 @@ import numpy as np
 from ...result import SOFResult, Status
 from .certify import DEFAULT_RTOL
 from .lmi_blocks import SDP, ScaledData, sym
-from .phases import Context, finish, make_context, start_run
+from .phases import Context, finish, make_context, sdp_size_stop, start_run
 
 __all__ = ["ilmi_vk"]
 
@@ -85,7 +85,7 @@ def ilmi_vk(problem, G0=None, *, frame=None, max_sdp: int = 300, tol: float = 1e
             solver: str = "CLARABEL", margin: float = 1e-8,
             verbose: bool = False, fallback: bool = True, cao_max_outer: int = 10,
             scaling: bool = True, cert_rtol: float = DEFAULT_RTOL,
-            solver_options: dict | None = None) -> SOFResult:
+            solver_options: dict | None = None, sdp_max_n: int = 60) -> SOFResult:
     """Plain P–K alternation after the ``ilmi`` initialisation (see the module docstring).
 
     Parameters are those of :func:`lmi_sof.solvers.lmi.hybrid.ilmi_ls`;
@@ -100,6 +100,8 @@ def ilmi_vk(problem, G0=None, *, frame=None, max_sdp: int = 300, tol: float = 1e
     ctx = make_context(problem, "ilmi-vk", max_sdp=max_sdp, tol=tol, patience=patience,
                        frame=frame, solver=solver, margin=margin,
                        cert_rtol=cert_rtol, verbose=verbose, solver_options=solver_options)
+    if (done := sdp_size_stop(ctx, G0, sdp_max_n)) is not None:
+        return done
     sd, start, done = start_run(ctx, G0, scaling=scaling, fallback=fallback,
                                 cao_max_outer=cao_max_outer)
     if done is not None:

@@ -685,6 +685,30 @@ def prepare(ctx: Context, *, scaling: bool, G0):
 
 
 
+def sdp_size_stop(ctx: Context, G0, sdp_max_n: int) -> SOFResult | None:
+    """``unsupported`` at once when the phase-2 SDPs are beyond ``sdp_max_n`` states.
+
+    The steps of ``ilmi-ls`` and ``ilmi-vk`` are SDPs through cvxpy + Clarabel whose
+    memory and time grow like ``n^4``-``n^6``: one step does not finish within the
+    heavy preset's 600 s on the 115-state aircraft (8.3 GB), and on the 277-state CRM
+    Clarabel's dense PSD block alone needs ``8 (s(s+1)/2)^2`` bytes, ``s = n + m``
+    (12.4 GB). A time limit cannot interrupt one such solve, so the run says so up front.
+    """
+    n = ctx.problem.n
+    if sdp_max_n < 1:
+        raise OptionError(f"{ctx.method}: sdp_max_n must be >= 1, got {sdp_max_n!r}")
+    if n <= sdp_max_n:
+        return None
+    s = n + ctx.problem.m
+    gb = 8.0 * (s * (s + 1) / 2) ** 2 / 1e9
+    return finish(ctx, status=Status.UNSUPPORTED, G0=G0, nit=0, message=(
+        f"{ctx.method}: n = {n} > sdp_max_n = {sdp_max_n}: every phase-2 step is an SDP "
+        f"with a PSD block of order n + m = {s} (Clarabel's dense block alone ~{gb:.2g} GB; "
+        "one step exceeds any interactive time limit and cannot be interrupted); the genuine "
+        "scheme 'ilmi' eliminates P by a Riccati equation and has no such limit. Pass "
+        "sdp_max_n to run anyway"))
+
+
 def start_run(ctx: Context, G0, *, scaling: bool, fallback: bool, cao_max_outer: int):
     """Scaling, phase 0 and phase 1 shared by ``ilmi`` and ``ilmi-vk``.
 

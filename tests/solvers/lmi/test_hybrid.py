@@ -265,3 +265,15 @@ def test_hybrid_says_where_its_points_come_from(he1_lq):
     acc = res.history[(res.history.phase == "ccp") & res.history.accepted.astype(bool)]
     assert sum(src.values()) == len(acc)
     assert set(src) <= {"sdp", "line search / extrapolation"}
+
+
+@pytest.mark.parametrize("method", ["ilmi-ls", "ilmi-vk"])
+def test_sdp_methods_refuse_beyond_their_size_at_once(method):
+    """A step that no time limit can interrupt is refused up front, with the reason."""
+    prob = lmi_sof.models.random_problem(8, 2, 2, seed=0)
+    res = lmi_sof.solve(prob, method=method, sdp_max_n=5)
+    assert res.status == lmi_sof.Status.UNSUPPORTED
+    assert "n = 8 > sdp_max_n = 5" in res.message and "'ilmi'" in res.message
+    assert res.nsdp == 0
+    assert lmi_sof.solve(prob, method=method, sdp_max_n=8, max_sdp=3).status != \
+        lmi_sof.Status.UNSUPPORTED
