@@ -4,8 +4,12 @@ For random SOF-stabilisable plants (``lmi_sof.models.random_problem``) of n = 5 
 states and for the aircraft GLA model (115 states; ``--crm`` adds the 277-state CRM)
 this runs
 
-* ``"ilmi"`` (default: Riccati-eliminated convex steps, Anderson-extrapolated
-  linearisation point; every accepted iterate a certified convex-step solution),
+* ``"ilmi"`` (default: Riccati-eliminated convex steps with the adaptive splitting
+  ``tau="auto"``, Anderson-extrapolated linearisation point; every accepted iterate a
+  certified convex-step solution),
+* ``"ilmi[tau=1]"``, the classical splitting ``T = R`` (the default before the proximal
+  family), everything else equal,
+* on HE1 also both without Anderson (``accelerate=False``): the plain scheme's slow tail,
 * ``"ilmi[step=sdp]"``, the same scheme with each convex step an SDP (Clarabel), capped,
   only where affordable (``n <= --sdp-max-n``),
 * Newton from the ILMI phase-1 gain ``G1`` (the same start as ILMI's phase 2, so both
@@ -15,7 +19,8 @@ and records for each: total seconds, convex steps, seconds per step, the gap of 
 final ``J`` and of the certified bound to Newton's optimum, the seconds until the best
 certified ``J`` is within 1e-4 of it (read off the history), and the number of strict
 certificates. Writes ``results/ilmi_scaling.csv``, ``.png`` and ``.md``. Run:
-``python benchmarks/ilmi_scaling.py`` (about 15-30 min on 2 shared cores);
+``python benchmarks/ilmi_scaling.py --crm`` (about 30 min on 2 cores, most of it the
+classical splitting running into its time limit on the aircraft models);
 ``--plot-only`` redraws the figure from the stored CSV. Timings on a shared machine are
 noisy: ratios in one run are the meaningful numbers.
 """
@@ -23,6 +28,7 @@ noisy: ratios in one run are the meaningful numbers.
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import time
 import warnings
@@ -60,12 +66,20 @@ def _row(label, case, n, res, newton, J_ref):
     }
 
 
-def run_case(case: str, prob, *, time_limit: float, sdp_cap: int, sdp_max_n: int) -> list[dict]:
+def run_case(case: str, prob, *, time_limit: float, sdp_cap: int, sdp_max_n: int,
+             plain: bool = False) -> list[dict]:
     res = lmi_sof.solve(prob, "ilmi", time_limit=time_limit)
     G1 = res.info.get("G1")
     newton = lmi_sof.solve(prob, "newton", G0=G1)
     J_ref = newton.J
     rows = [_row("ilmi", case, prob.n, res, newton, J_ref)]
+    variants = {"ilmi[tau=1]": {"tau": 1.0}}
+    if plain:
+        variants.update({"ilmi[accelerate=False]": {"accelerate": False},
+                         "ilmi[tau=1,accelerate=False]": {"tau": 1.0, "accelerate": False}})
+    for label, opts in variants.items():
+        other = lmi_sof.solve(prob, "ilmi", time_limit=time_limit, max_steps=20000, **opts)
+        rows.append(_row(label, case, prob.n, other, newton, J_ref))
     if prob.n <= sdp_max_n:
         sdp = lmi_sof.solve(prob, "ilmi", step="sdp", max_sdp=sdp_cap, time_limit=time_limit)
         rows.append(_row("ilmi[step=sdp]", case, prob.n, sdp, newton, J_ref))
@@ -78,6 +92,10 @@ def run_case(case: str, prob, *, time_limit: float, sdp_cap: int, sdp_max_n: int
 def run(seeds: list[int], time_limit: float, sdp_cap: int, sdp_max_n: int, crm: bool
         ) -> pd.DataFrame:
     rows = []
+    for setting in ("lq", "h2"):
+        rows += run_case(f"HE1-{setting}", lmi_sof.models.helicopter(setting),
+                         time_limit=time_limit, sdp_cap=sdp_cap, sdp_max_n=sdp_max_n,
+                         plain=True)
     for n, m, p in SIZES:
         for seed in seeds[: 1 if n > 30 else None]:
             prob = lmi_sof.models.random_problem(n, m, p, seed=seed)
@@ -86,7 +104,7 @@ def run(seeds: list[int], time_limit: float, sdp_cap: int, sdp_max_n: int, crm: 
     rows += run_case("aircraft", lmi_sof.models.aircraft().sof_problem(),
                      time_limit=time_limit, sdp_cap=sdp_cap, sdp_max_n=sdp_max_n)
     if crm:
-        rows += run_case("crm", lmi_sof.models.crm(), time_limit=4 * time_limit,
+        rows += run_case("crm", lmi_sof.models.crm(), time_limit=2 * time_limit,
                          sdp_cap=sdp_cap, sdp_max_n=sdp_max_n)
     return pd.DataFrame(rows)
 
@@ -99,18 +117,21 @@ def plot(df: pd.DataFrame, path: Path) -> None:
 
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     rand = df[df.case.str.startswith("rand")]
-    for label, mk in (("ilmi", "o-"), ("ilmi[step=sdp]", "s--")):
+    for label, mk in (("ilmi", "o-"), ("ilmi[tau=1]", "x:"), ("ilmi[step=sdp]", "s--")):
         d = rand[rand.variant == label].groupby("n").median(numeric_only=True)
         if len(d):
             ax[0].loglog(d.index, d["sec_per_step"], mk, label=f"{label}: s per convex step")
             ax[1].loglog(d.index, d["sec"], mk, label=f"{label}: total s")
     d = rand[rand.variant == "ilmi"].groupby("n").median(numeric_only=True)
     ax[1].loglog(d.index, d["newton_sec"], "^-", label="Newton from G1: total s")
-    for r in df[~df.case.str.startswith("rand") & (df.variant == "ilmi")].itertuples():
-        tag = f"{r.case} ({r.status})"
-        ax[0].loglog([r.n], [r.sec_per_step], "D", label=f"ilmi, {tag}")
-        ax[1].loglog([r.n], [r.sec], "D", label=f"ilmi, {tag}")
-        ax[1].loglog([r.n], [r.newton_sec], "v", label=f"Newton, {r.case}")
+    big = df[df.case.isin(["aircraft", "crm"])]
+    for r in big[big.variant.isin(["ilmi", "ilmi[tau=1]"])].itertuples():
+        tag = f"{r.variant}, {r.case} ({r.status})"
+        mk = "D" if r.variant == "ilmi" else "X"
+        ax[0].loglog([r.n], [r.sec_per_step], mk, label=tag)
+        ax[1].loglog([r.n], [r.sec], mk, label=tag)
+        if r.variant == "ilmi":
+            ax[1].loglog([r.n], [r.newton_sec], "v", label=f"Newton, {r.case}")
     for a in ax:
         a.set_xlabel("n (states)")
         a.set_ylabel("seconds")
@@ -143,7 +164,9 @@ def main() -> None:
     warnings.filterwarnings("ignore", message="Solution may be inaccurate")
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    load0 = os.getloadavg()[0]
     df = run(list(range(args.seeds)), args.time_limit, args.sdp_cap, args.sdp_max_n, args.crm)
+    args.load = (load0, os.getloadavg()[0])
     df.to_csv(args.out / "ilmi_scaling.csv", index=False)
     plot(df, args.out / "ilmi_scaling.png")
     write_md(df, args, time.perf_counter() - t0)
@@ -157,8 +180,10 @@ def write_md(df: pd.DataFrame, args, total: float | None) -> None:
             "sec_to_1e-4", "rel_gap", "bound_gap", "strict_certificates", "newton_sec",
             "time_ratio"]
     md = ["# ILMI scaling vs Newton", "",
-          f"Machine: {platform.processor() or platform.machine()} (2 cores shared with other "
-          f"jobs, load average 7-10 during the run: timings are noisy, compare within a row), "
+          f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores"
+          + (f", 1-min load average {args.load[0]:.1f} at the start and {args.load[1]:.1f} at "
+             "the end (timings are indicative, compare within a row)"
+             if getattr(args, "load", None) else "") + ", "
           f"python {platform.python_version()}, cvxpy {cvxpy.__version__}, Clarabel (pinned "
           f"settings, faer). Seeds per size: {args.seeds} (1 above n = 30). SDP steps capped "
           f"at {args.sdp_cap} SDPs, run for n <= {args.sdp_max_n}. 'rel_gap' / 'bound_gap' = "
