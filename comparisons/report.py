@@ -351,7 +351,11 @@ def headline(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
                 J = float(row["J_check"])
                 gap = (J - best) / best if np.isfinite(J) and best > 0 else \
                     (0.0 if np.isfinite(J) and J == best else np.nan)
-                recs.append({"case": case, "method": base, "outcome": row["outcome"],
+                outcome = str(row["outcome"])
+                if outcome in ("failed", "error") and str(row.get("status", "")) not in \
+                        ("", "nan", outcome):
+                    outcome = f"{outcome} ({row['status']})"  # e.g. failed (unsupported)
+                recs.append({"case": case, "method": base, "outcome": outcome,
                              "J": J, "J gap": gap, "iter": row.get("nit"), "time": t,
                              "t/t_newton": t / tn if tn > 0 and np.isfinite(t) else np.nan,
                              "table": tname, "start": s0})
