@@ -1,7 +1,9 @@
 """Run state and the phases every iterative-LMI method shares (phase 0, phase 1, result).
 
 * **Phase 0**: LQR/H2 state feedback from the Riccati equation
-  (:func:`lmi_sof.bounds.lqr_solution`): ``K_lqr``, ``X_lqr`` and the lower bound ``J_lqr``.
+  (:func:`lmi_sof.bounds.lqr_solution`): ``K_lqr``, ``X_lqr`` and the lower bound ``J_lqr``;
+  skipped above :data:`LQR_MAX_N` states, where phase 1 does not use it and its solver
+  (a QZ decomposition of order ``2n``) alone outlasts a run's budget (180 s at n = 1006).
 * **Phase 1**: a certified stabilising static gain. A given ``G0`` is certified by its
   Lyapunov matrix; otherwise one S-variable SDP (Peaucelle–Arzelier type) with
   ``K_ref = K_lqr`` fixed, ``G1 = S^-1 L``; if it fails, the same SDP on a
@@ -46,6 +48,12 @@ __all__ = ["Context", "Iterate", "Start", "initialise", "start_run", "finish", "
 #: Above this many states an open-loop stable plant starts phase 2 from ``G = 0``
 #: instead of running the phase-1 SDP (see the module docstring).
 SDP_PHASE1_MAX_N = 40
+
+#: Above this many states phase 0 (the LQR Riccati equation) is skipped: only the phase-1
+#: SDPs use ``K_lqr`` (n <= :data:`SDP_PHASE1_MAX_N`), and the objective normalisation by
+#: ``J_lqr`` (:func:`~lmi_sof.solvers.lmi.lmi_blocks.scale_problem`) conditions the SDPs,
+#: not the Riccati steps (whose tolerances are relative).
+LQR_MAX_N = 300
 
 #: A solver answer whose Lyapunov inequality fails by at most this much (relative, as in
 #: :func:`~lmi_sof.solvers.lmi.certify.certify`) is repaired: ``P + c Y`` with
@@ -504,11 +512,11 @@ def initialise(ctx: Context, sd: ScaledData, G0, lqr, *, fallback: bool,
                          "G0 does not stabilise the closed loop", "G0")
         Gs = sd.to_scaled_gain(pr.transformed_gain(G0))
         return _start_from_gain(ctx, sd, sd.gain_of(sd.theta_of(Gs)), "G0", "G0")
+    if sd.n > SDP_PHASE1_MAX_N and (lqr is not None or sd.n > LQR_MAX_N):
+        return _large_start(ctx, sd)
     if lqr is None:
         return Start(None, Status.NO_STABILIZING_GAIN, ctx.info.get("lqr_reason", "no LQR"),
                      "none")
-    if sd.n > SDP_PHASE1_MAX_N:
-        return _large_start(ctx, sd)
     if ctx.out_of_time():
         return Start(None, Status.TIME_LIMIT, "time limit reached before phase 1", "sv")
     Xs = sd.P_scaled(lqr.X)
@@ -671,12 +679,16 @@ def prepare(ctx: Context, *, scaling: bool, G0):
             raise ShapeError("G0", pr.gain_shape, np.shape(G0),
                              f"G0 is off the admissible gain set by {res:.3g} (structure mask "
                              "zeros or the finite-cost condition D11 - D12 G D21 = 0)")
-    try:
-        lqr = lqr_solution(pr)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        lqr = None
-        ctx.info["lqr_reason"] = (f"phase 0: no stabilising state feedback ({exc}); (A, B) is "
-                                  "not stabilisable, so no static output feedback exists")
+    lqr = None
+    if pr.n > LQR_MAX_N:
+        ctx.info["lqr_reason"] = (f"phase 0 skipped: n = {pr.n} > {LQR_MAX_N} (phase 1 does not "
+                                  "use the LQR gain there)")
+    else:
+        try:
+            lqr = lqr_solution(pr)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            ctx.info["lqr_reason"] = (f"phase 0: no stabilising state feedback ({exc}); (A, B) "
+                                      "is not stabilisable, so no static output feedback exists")
     ctx.info["J_lqr"] = None if lqr is None else lqr.J
     sd = scale_problem(pr, scaling=scaling, J_lqr=None if lqr is None else lqr.J,
                        X_lqr=None if lqr is None else lqr.X)
