@@ -298,6 +298,10 @@ _LMI_ILMI = (
     OptionInfo("riccati_margin", 1e-12, "float", "Decay-rate margin of the Riccati steps, "
                "sigma = riccati_margin * ||A_cl||_F / 2 (A_cl'P + P A_cl + W1 <= -2 sigma P).",
                low=0.0),
+    OptionInfo("definite_margin", 1e-14, "float", "Identity margin eps I of the Riccati "
+               "steps, eps = definite_margin * ||W1||: keeps P definite on states W1 does not "
+               "observe; inflates the bound by eps tr(W3 Y) (aircraft: 1.7e-4 with the "
+               "default, 6e-10 with 0).", low=0.0),
     OptionInfo("inner_tol", 1e-13, "float", "Newton-decrement tolerance of one Riccati "
                "step (relative to the step objective).", low=0.0, low_open=True),
     OptionInfo("verbose", False, "bool", "Print one line per convex step."),

@@ -138,7 +138,8 @@ def ilmi(problem, G0=None, *, frame=None, step: str = "auto",
          accelerate: bool = True, anderson_depth: int = 5, max_steps: int = 2000,
          max_sdp: int = 300, tol: float = 1e-9, patience: int = 5,
          solver: str = "CLARABEL", margin: float = 1e-8,
-         riccati_margin: float = 1e-12, inner_tol: float = 1e-13, verbose: bool = False,
+         riccati_margin: float = 1e-12, definite_margin: float = EPS_REL,
+         inner_tol: float = 1e-13, verbose: bool = False,
          fallback: bool = True, cao_max_outer: int = 10, scaling: bool = True,
          cert_rtol: float = DEFAULT_RTOL, solver_options: dict | None = None,
          tau: float | str = "auto") -> SOFResult:
@@ -187,8 +188,15 @@ def ilmi(problem, G0=None, *, frame=None, step: str = "auto",
         coordinates), i.e. ``A_cl'P + P A_cl + W1 <= -2σ P``; fixed for the run so that
         each accepted iterate is feasible for the next step (monotone bound). It makes
         every certificate strict (Cholesky without tolerance), together with ``ε I``,
-        ``ε = EPS_REL ||W1||``; the limit is the optimum of the cost of the plant shifted
-        by ``σ`` with the state weight ``W1 + ε I``.
+        ``ε = definite_margin ||W1||``; the limit is the optimum of the cost of the plant
+        shifted by ``σ`` with the state weight ``W1 + ε I``.
+    definite_margin : float
+        ``ε / ||W1||_F`` of the identity margin ``ε I`` (default :data:`EPS_REL`): it keeps
+        ``P`` positive definite on states ``W1`` does not observe, and it inflates the
+        bound by ``ε tr(W3 Y)``, ``A_cl'Y + Y A_cl + I = 0``. Measured on the aircraft
+        (``sof_problem``): bound 1.7e-4 above ``J`` with the default (27 of 34 certificates
+        strict, ``P`` definite), 6e-10 with ``0`` (27 certificates with ``P`` only
+        semidefinite within ``cert_rtol``, each with a Hurwitz check); ``J`` is the same.
     inner_tol : float
         Newton-decrement tolerance of one Riccati step (relative to the step objective).
     verbose : bool
@@ -212,9 +220,10 @@ def ilmi(problem, G0=None, *, frame=None, step: str = "auto",
                               and 1.0 <= tau <= TAU_MAX)):
         raise OptionError(f"ilmi: tau must be 'auto' or a number in [1, {TAU_MAX:g}], "
                           f"got {tau!r}")
-    if max_steps < 1 or anderson_depth < 1 or not riccati_margin >= 0 or not inner_tol > 0:
-        raise OptionError("ilmi: need max_steps >= 1, anderson_depth >= 1, riccati_margin >= 0 "
-                          "and inner_tol > 0")
+    if max_steps < 1 or anderson_depth < 1 or not riccati_margin >= 0 or not inner_tol > 0 \
+            or not definite_margin >= 0:
+        raise OptionError("ilmi: need max_steps >= 1, anderson_depth >= 1, riccati_margin >= 0, "
+                          "definite_margin >= 0 and inner_tol > 0")
     ctx = make_context(problem, "ilmi", max_sdp=max_sdp, tol=tol, patience=patience,
                        frame=frame, solver=solver, margin=margin,
                        cert_rtol=cert_rtol, verbose=verbose, solver_options=solver_options)
@@ -239,6 +248,7 @@ def ilmi(problem, G0=None, *, frame=None, step: str = "auto",
         status, message, nit = _riccati_phase2(
             ctx, sd, linearise=linearise, accelerate=accelerate and linearise == "lyapunov",
             depth=anderson_depth, max_steps=max_steps, riccati_margin=riccati_margin,
+            definite_margin=definite_margin,
             inner_tol=inner_tol, tau=tau)
     else:
         status, message, nit = _sdp_phase2(ctx, sd, start.X, max_steps=max_steps)
@@ -267,6 +277,7 @@ def _lyapunov_point(step: RiccatiConvexStep, G: np.ndarray) -> np.ndarray | None
 
 def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate: bool,
                     depth: int, max_steps: int, riccati_margin: float, inner_tol: float,
+                    definite_margin: float = EPS_REL,
                     tau: float | str = "auto") -> tuple[Status, str, int]:
     G = ctx.best.Gs
     st = RiccatiConvexStep(sd)
@@ -275,7 +286,7 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
     # fixed for the run so that each accepted iterate is feasible for the next step
     st.shift = 0.5 * riccati_margin * float(np.linalg.norm(Acl))
     # and ε I at rounding level of W1: makes P definite where W1 does not observe
-    st.eps = EPS_REL * float(np.linalg.norm(st.closed_loop(G)[1]))
+    st.eps = definite_margin * float(np.linalg.norm(st.closed_loop(G)[1]))
     ctx.info["riccati_shift"] = st.shift
     ctx.info["riccati_eps"] = st.eps
     mixer = AndersonMixer(depth) if accelerate else None

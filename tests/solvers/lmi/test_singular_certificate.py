@@ -98,3 +98,21 @@ def test_ilmi_on_a_plant_with_an_unobservable_state():
     assert abs(res.J - ref.J) / ref.J < 1e-6
     assert res.bound >= res.J * (1 - 1e-12)
     assert certify(prob, res.G, res.certificate).ok
+
+
+def test_definite_margin_trades_definiteness_for_a_tighter_bound():
+    """``definite_margin=0``: the same J, a bound no higher, P singular on the hidden state."""
+    prob = hidden_state_problem(-3.0)
+    big = lmi_sof.solve(prob, "ilmi", G0=G_SMALL, definite_margin=1e-8)
+    zero = lmi_sof.solve(prob, "ilmi", G0=G_SMALL, definite_margin=0.0)
+    for res in (big, zero):
+        assert res.status == Status.CONVERGED, res.message
+        assert res.bound >= res.J * (1 - 1e-12)
+        assert certify(prob, res.G, res.certificate).ok
+    assert zero.J == pytest.approx(big.J, rel=1e-7)
+    assert zero.bound < big.bound
+    # the hidden direction: definite with the margin, singular (within cert_rtol) without
+    lam_big = np.linalg.eigvalsh(big.certificate)
+    lam_zero = np.linalg.eigvalsh(zero.certificate)
+    assert lam_big[0] > 1e-12 * lam_big[-1]
+    assert lam_zero[0] < 1e-12 * lam_zero[-1]
