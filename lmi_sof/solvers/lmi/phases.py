@@ -515,8 +515,13 @@ def initialise(ctx: Context, sd: ScaledData, G0, lqr, *, fallback: bool,
     if sd.n > SDP_PHASE1_MAX_N and (lqr is not None or sd.n > LQR_MAX_N):
         return _large_start(ctx, sd)
     if lqr is None:
-        return Start(None, Status.NO_STABILIZING_GAIN, ctx.info.get("lqr_reason", "no LQR"),
-                     "none")
+        # no K_lqr for the phase-1 SDPs: the shift continuation needs none
+        why = ctx.info.get("lqr_reason", "no LQR")
+        cont = _continuation_start(ctx, sd)
+        cont.message = f"{why}; phase 1: {cont.message}"
+        if cont.status is None:
+            return cont
+        return Start(None, Status.NO_STABILIZING_GAIN, cont.message, "none")
     if ctx.out_of_time():
         return Start(None, Status.TIME_LIMIT, "time limit reached before phase 1", "sv")
     Xs = sd.P_scaled(lqr.X)
@@ -687,8 +692,11 @@ def prepare(ctx: Context, *, scaling: bool, G0):
         try:
             lqr = lqr_solution(pr)
         except (np.linalg.LinAlgError, ValueError) as exc:
-            ctx.info["lqr_reason"] = (f"phase 0: no stabilising state feedback ({exc}); (A, B) "
-                                      "is not stabilisable, so no static output feedback exists")
+            # a failed CARE is not a proof that (A, B) is not stabilisable: a mode on the
+            # imaginary axis that the weight does not see also puts Hamiltonian eigenvalues
+            # on the axis (COMPleib NN16, which Newton stabilises)
+            ctx.info["lqr_reason"] = (f"phase 0: the LQR Riccati equation has no stabilising "
+                                      f"solution ({exc})")
     ctx.info["J_lqr"] = None if lqr is None else lqr.J
     sd = scale_problem(pr, scaling=scaling, J_lqr=None if lqr is None else lqr.J,
                        X_lqr=None if lqr is None else lqr.X)

@@ -185,6 +185,16 @@ def test_no_stabilising_state_feedback():
     assert res.certificate is None
 
 
+def test_failed_lqr_is_not_a_proof_of_no_sof():
+    """COMPleib NN16: the LQR Riccati equation fails (a mode on the axis), Newton stabilises it."""
+    prob = lmi_sof.models.compleib("NN16")
+    res = lmi_sof.solve(prob, "ilmi", time_limit=60)
+    assert "LQR Riccati equation has no stabilising solution" in res.message
+    assert "shift-continuation gain" in res.message
+    assert np.isfinite(res.J) and res.certificate is not None
+    assert res.J <= 1.01 * lmi_sof.solve(prob, "newton").J
+
+
 def test_bad_options_raise():
     prob = lmi_sof.models.helicopter("lq")
     for bad in ({"step": "newton"}, {"linearise": "x"}, {"max_steps": 0}, {"nope": 1}):
