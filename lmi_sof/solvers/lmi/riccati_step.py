@@ -78,7 +78,11 @@ elimination applies; in the derivatives ``E -> E + (τ - 1) R (G - G_c) C``, the
 ``τ = 1`` is the classical step; a larger ``τ`` trades the linearisation gap (which
 also bounds the step's domain: the minimiser of the classical step sits on that
 boundary on the CRM model far from the optimum) for a proximal term on the gain;
-``τ -> ∞`` is a proximal-gradient step. The choice of ``τ`` is in
+``τ -> ∞`` is a proximal-gradient step. Unlike the proximal term ``ρ/2 ||G - G_k||²``
+added to the objective by Tran Dinh, Gumussoy, Michiels and Diehl (IEEE TAC 2012), this
+one sits inside the inequality and comes out of the splitting itself: its weight is
+``(τ - 1) R`` on ``K = G C`` and its effect on the bound is through the closed-loop
+covariance (``tr(W3 P)``), so it is invariant to the units of the gain. The choice of ``τ`` is in
 :mod:`~lmi_sof.solvers.lmi.splitting`. The SDP form of (3) is the oracle of the tests.
 
 Where the reduction does not hold the SDP path is used (the caller states why):
