@@ -271,8 +271,8 @@ _LMI_COMMON = (
 
 _LMI_ILMI = (
     OptionInfo("step", "auto", "str", "How each convex step is solved: 'riccati' (exact "
-               "elimination of P, needs D21 = 0), 'sdp' (Clarabel), 'auto' (riccati when "
-               "it applies).", choices=("auto", "riccati", "sdp")),
+               "elimination of P; with D21 != 0 of the tangent-bound step), 'sdp' "
+               "(Clarabel), 'auto' (= 'riccati').", choices=("auto", "riccati", "sdp")),
     OptionInfo("linearise", "lyapunov", "str", "Linearisation point of the Riccati steps: "
                "the Lyapunov matrix of the current gain, or the last certificate.",
                choices=("lyapunov", "certificate")),
@@ -364,7 +364,7 @@ _ROWS = (
         "ilmi", "lmi_sof.solvers.lmi.ilmi:ilmi", "lmi",
         "Iterative LMI: LQR, stabilising SOF, then convex-concave steps, every iterate the "
         "solution of a convex step with its own Cholesky-checked certificate P (steps "
-        "solved exactly by Riccati elimination of P when D21 = 0, as SDPs otherwise).",
+        "solved exactly by Riccati elimination of P; step='sdp' solves them as SDPs).",
         _opts(*_LMI_ILMI), _LMI_CAPS),
     MethodInfo(
         "ilmi-ls", "lmi_sof.solvers.lmi.hybrid:ilmi_ls", "lmi",

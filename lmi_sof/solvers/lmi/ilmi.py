@@ -11,13 +11,16 @@ Phase 2 is a sequence of convex steps. At a linearisation point ``X`` the step i
 the Schur-complement form of the convex–concave (linearised Riccati) LMI. Every
 feasible ``(P, G)`` certifies ``J(G) <= tr(P W3)``. The step is solved
 
-* ``step="riccati"`` (default when ``D21 = 0``): exactly, by eliminating ``P`` (the
+* ``step="riccati"`` (what ``"auto"`` chooses): exactly, by eliminating ``P`` (the
   stabilising solution of a Riccati equation) and minimising the resulting smooth
   convex function of the free gain parameters by Newton's method
-  (:mod:`lmi_sof.solvers.lmi.riccati_step`), ``O(k n^3)`` per inner iteration;
+  (:mod:`lmi_sof.solvers.lmi.riccati_step`), ``O(k n^3)`` per inner iteration; with
+  ``D21 != 0`` (noise in the measurement, ``W3`` depends on ``G``) the objective is the
+  SDP path's own tangent bound ``tr(V'(2X - P)^-1 V)``, ``V = X B_cl(G)``, eliminated the
+  same way (:mod:`lmi_sof.solvers.lmi.fractional_step`); ``result.info["step_reason"]``
+  says which;
 * ``step="sdp"``: as an SDP (Clarabel), the plain convex–concave procedure ``X <- P``
-  of the literature; with ``D21 != 0`` (the reduction does not hold) this is what
-  ``"auto"`` chooses, and the reason is in ``result.info["step_reason"]``.
+  of the literature (the oracle of both eliminations).
 
 Linearisation point (``linearise``) for the Riccati steps: ``"lyapunov"`` (default)
 linearises at ``P_σ(G_k)``, the Lyapunov matrix of the current gain with the
@@ -71,6 +74,7 @@ import numpy as np
 from ...errors import OptionError
 from ...result import SOFResult, Status
 from .certify import DEFAULT_RTOL, certify
+from .fractional_step import FractionalRiccatiStep
 from .lmi_blocks import ScaledData
 from .phases import (
     MAX_PHASE2_FAILURES,
@@ -152,8 +156,8 @@ def ilmi(problem, G0=None, *, frame=None, step: str = "auto",
     G0 : (m, p) array_like, optional
         Stabilising physical start gain (phase 1 is skipped).
     step : {"auto", "riccati", "sdp"}
-        How each convex step is solved (module docstring). ``"auto"``: Riccati
-        elimination when it applies (``D21 = 0``), the SDP otherwise.
+        How each convex step is solved (module docstring). ``"auto"`` = ``"riccati"``:
+        Riccati elimination of ``P`` (of the tangent-bound step when ``D21 != 0``).
     linearise : {"lyapunov", "certificate"}
         Linearisation point of the Riccati steps (module docstring); the SDP steps
         always use ``"certificate"`` (the plain convex–concave procedure).
@@ -233,16 +237,14 @@ def ilmi(problem, G0=None, *, frame=None, step: str = "auto",
     if done is not None:
         return done
     ctx.info["bound1"] = ctx.best.bound
-    reason = riccati_reason(sd)
     if step == "auto":
-        step = "sdp" if reason is not None else "riccati"
-    elif step == "riccati" and reason is not None:
-        ctx.info["step_fallback"] = f"step='riccati' requested, SDP used: {reason}"
-        step = "sdp"
+        step = "riccati"
     ctx.info["step"] = step
-    ctx.info["step_reason"] = (reason if step == "sdp" and reason is not None
-                               else "requested" if step == "sdp"
-                               else "D21 = 0: exact Riccati elimination of P")
+    ctx.info["step_reason"] = (
+        "requested" if step == "sdp"
+        else "D21 = 0: exact Riccati elimination of P" if riccati_reason(sd) is None
+        else "D21 != 0: Riccati elimination of P in the tangent-bound (matrix-fractional) "
+             "step, the SDP path's own bound (lmi_sof.solvers.lmi.fractional_step)")
     if step == "riccati":
         ctx.info.update(linearise=linearise, accelerate=bool(accelerate and
                                                              linearise == "lyapunov"))
@@ -281,7 +283,7 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
                     definite_margin: float = EPS_REL,
                     tau: float | str = "auto") -> tuple[Status, str, int]:
     G = ctx.best.Gs
-    st = RiccatiConvexStep(sd)
+    st = FractionalRiccatiStep(sd) if sd.has_d21 else RiccatiConvexStep(sd)
     Acl, _ = st.closed_loop(G)
     # decay-rate margin σ relative to ||A_cl|| (the size of the rounding in A_cl'P + P A_cl);
     # fixed for the run so that each accepted iterate is feasible for the next step

@@ -85,9 +85,9 @@ one sits inside the inequality and comes out of the splitting itself: its weight
 covariance (``tr(W3 P)``), so it is invariant to the units of the gain. The choice of ``τ`` is in
 :mod:`~lmi_sof.solvers.lmi.splitting`. The SDP form of (3) is the oracle of the tests.
 
-Where the reduction does not hold the SDP path is used (the caller states why):
 ``D21 != 0`` makes ``W3`` depend on ``G`` and ``tr(W3(G) P-(G))`` is not convex as it
-stands.
+stands; :mod:`~lmi_sof.solvers.lmi.fractional_step` eliminates ``P`` from the SDP
+path's convex tangent bound instead (this class refuses such data).
 """
 
 from __future__ import annotations
@@ -173,8 +173,11 @@ class RiccatiConvexStep:
         for lightly damped models.
     """
 
+    #: whether the class handles noise in the measurement (the fractional subclass does)
+    _handles_d21 = False
+
     def __init__(self, sd: ScaledData, *, eps: float = 0.0, shift: float = 0.0):
-        if sd.has_d21:
+        if sd.has_d21 and not self._handles_d21:
             raise ValueError(riccati_reason(sd))
         self.sd = sd
         self.eps = float(eps)
@@ -322,11 +325,15 @@ class RiccatiConvexStep:
             pt.lyap = self._schur(Acl + self.S @ pt.D)
         return pt.lyap
 
+    def _weight(self, pt: StepPoint) -> np.ndarray:
+        """The weight ``W`` of ``tr(W P)`` whose sensitivity the adjoint solve gives."""
+        return self.W3
+
     def _adjoint(self, pt: StepPoint) -> tuple[np.ndarray, np.ndarray]:
         self._factor(pt)
         if pt._L is None:
             sd = self.sd
-            pt._L = pt.lyap.solve_controllability(self.W3)
+            pt._L = pt.lyap.solve_controllability(self._weight(pt))
             self.nsolve += 1
             pt._E = sd.Quu @ pt.G @ sd.C - sd.Qxu.T - sd.B.T @ pt.P
             prox = self._prox_gap(pt.G)

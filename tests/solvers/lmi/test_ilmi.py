@@ -143,15 +143,21 @@ def test_dyu_change_of_variable():
     independent_check(prob, res)
 
 
-def test_noise_in_measurement_falls_back_to_sdp_with_reason():
+def test_noise_in_measurement_uses_the_fractional_riccati_step():
     base = lmi_sof.models.helicopter("lq")
     prob = lmi_sof.SOFProblem(A=base.A, B=base.B, C=base.C, B1=base.B1, C1=base.C1,
                               D11=base.D11, D12=base.D12, D21=np.array([[0.3, 0, 0, 0.2]]),
                               Dyu=None, mask=None, setting="stochastic", feedthrough="ignore")
-    res = lmi_sof.solve(prob, "ilmi", step="riccati", max_sdp=6)
-    assert res.info["step"] == "sdp" and "D21" in res.info["step_reason"]
-    assert "D21" in res.info["step_fallback"]
+    res = lmi_sof.solve(prob, "ilmi")
+    assert res.info["step"] == "riccati" and "D21 != 0" in res.info["step_reason"]
+    assert res.status == Status.CONVERGED, res.message
     check_history(res)
+    # the bound is the certificate's own, with the noise through the measurement
+    assert res.bound >= res.J * (1 - 1e-12)
+    assert res.J == pytest.approx(lmi_sof.solve(prob, "newton").J, rel=1e-9)
+    # the SDP path stays available on request (the literature's plain procedure)
+    sdp = lmi_sof.solve(prob, "ilmi", step="sdp", max_sdp=6)
+    assert sdp.info["step"] == "sdp" and sdp.info["step_reason"] == "requested"
 
 
 def test_start_from_G0_and_bad_G0():
