@@ -260,8 +260,8 @@ class RiccatiConvexStep:
         lyap = None
         starts = [] if D0 is None else D0 if isinstance(D0, (list, tuple)) else [D0]
         for cand in starts:
-            if cand is None:
-                continue
+            if cand is None or not np.all(np.isfinite(cand)):
+                continue  # a first-order prediction from a near-singular solve
             lyap = self._schur(Acl + self.S @ cand, NK_PATH)
             if lyap.is_stable:
                 D = cand
@@ -302,6 +302,8 @@ class RiccatiConvexStep:
         self.nevals += 1
         theta = np.asarray(theta, dtype=float)
         G = self.sd.gain_of(theta)
+        if not np.all(np.isfinite(G)):
+            return StepPoint(theta, G, False, np.inf)
         D, lyap, it = self.riccati(G, D0)
         if D is None:
             return StepPoint(theta, G, False, np.inf, nk_iterations=it)
@@ -448,14 +450,21 @@ class RiccatiConvexStep:
                 else:
                     H = self.tau * A + cross + B / self.tau
                     H = 0.5 * (H + H.T)
+            if not (np.all(np.isfinite(H)) and np.all(np.isfinite(g))):
+                return out(pt, it, False, dec, "step derivatives not finite (the point is "
+                           "at the domain boundary within rounding)")
             lam, U = np.linalg.eigh(H)
             floor = max(lam[-1], 1e-300) * 1e-12
             lam = np.maximum(lam, floor)
-            step = -U @ ((U.T @ g) / lam)
-            dec = float(-g @ step) / 2.0
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                step = -U @ ((U.T @ g) / lam)
+                dec = float(-g @ step) / 2.0
+                dD = self._dD(pt, step) if np.all(np.isfinite(step)) else None
+            if dD is None or not np.isfinite(dec) or not np.all(np.isfinite(dD)):
+                return out(pt, it, False, dec, "Newton step not finite (ill-conditioned "
+                           "step Hessian at the domain boundary)")
             if dec <= rtol * abs(pt.phi):
                 return out(pt, it, True, dec, "Newton decrement below tolerance")
-            dD = self._dD(pt, step)
             # start where the last search ended (x2): near the domain boundary full steps
             # are infeasible for several iterations, and each infeasible trial costs a
             # failed Newton–Kleinman run
