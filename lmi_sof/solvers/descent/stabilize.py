@@ -336,13 +336,18 @@ def stabilize(problem, *, time_limit: float | None = None, seed: int = 0,
             s = scale if scale > 0 else 1.0
             label = f"random {r - len(starts)}"
             th0 = best_theta + s * rng.standard_normal(k) * 10.0 ** rng.uniform(-1, 1)
-        th, alpha, it, why = _bfgs_abscissa(problem, th0, target=-margin, maxiter=maxiter,
-                                            deadline=deadline)
+        # near a defective eigenvalue the abscissa gradient is huge (it is infinite at the
+        # defective point): its norm may overflow, which the searches treat as no progress
+        # -- information, not a warning for the user (nor an error under python -W error)
+        with np.errstate(over="ignore", invalid="ignore"):
+            th, alpha, it, why = _bfgs_abscissa(problem, th0, target=-margin,
+                                                maxiter=maxiter, deadline=deadline)
         if np.isfinite(alpha) and alpha >= 0:
             # BFGS stalled at a nonsmooth point: gradient sampling from there
-            th_gs, a_gs, it_gs = _gradient_sampling(problem, th, target=-margin,
-                                                    maxiter=maxiter // 3, deadline=deadline,
-                                                    rng=rng)
+            with np.errstate(over="ignore", invalid="ignore"):
+                th_gs, a_gs, it_gs = _gradient_sampling(problem, th, target=-margin,
+                                                        maxiter=maxiter // 3,
+                                                        deadline=deadline, rng=rng)
             if a_gs < alpha:
                 th, alpha, why = th_gs, a_gs, f"{why}, then gradient sampling"
             it += it_gs

@@ -278,6 +278,21 @@ def _lyapunov_point(step: RiccatiConvexStep, G: np.ndarray) -> np.ndarray | None
     return lyap.solve_observability(W1 + step.eps * np.eye(step.sd.n))
 
 
+def _accepted_point(step: RiccatiConvexStep, ctx: Context, G: np.ndarray) -> np.ndarray:
+    """``P_σ(G)`` of the accepted gain, or its certificate when ``A_cl + σI`` is not Hurwitz.
+
+    A gain within the decay margin ``σ`` of the stability boundary (a marginal start) has
+    no ``P_σ``; its certificate ``P`` is feasible for the step linearised at ``P`` itself
+    (the classical ``X <- P``), so the bound still cannot increase.
+    """
+    X = _lyapunov_point(step, G)
+    if X is None:
+        ctx.info["certificate_linearisations"] = (
+            ctx.info.get("certificate_linearisations", 0) + 1)
+        X = ctx.best.Ps
+    return X
+
+
 def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate: bool,
                     depth: int, max_steps: int, riccati_margin: float, inner_tol: float,
                     definite_margin: float = EPS_REL,
@@ -302,7 +317,7 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
         return min(max(t, floor[0]), TAU_MAX)
     bounds = [ctx.best.bound]
     best_theta = sd.theta_of(G)
-    x, X, mixed = best_theta, _lyapunov_point(st, G), False
+    x, X, mixed = best_theta, _accepted_point(st, ctx, G), False
     nit = 0
     kinds = {"plain": 0, "anderson": 0, "rejected": 0}
     ctx.info["steps"] = kinds
@@ -347,7 +362,7 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
             kinds["rejected"] += 1
             mixer.reset()
             x, mixed = best_theta, False
-            X = _lyapunov_point(st, sd.gain_of(x))
+            X = _accepted_point(st, ctx, sd.gain_of(x))
             continue
         kinds[kind] += 1
         if not sol.converged:
@@ -381,7 +396,7 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
                 continue
             mixer.reset()
         x, mixed = best_theta, False
-        X = _lyapunov_point(st, sd.gain_of(x))
+        X = _accepted_point(st, ctx, sd.gain_of(x))
 
 
 def _row(ctx: Context, nit: int, sol, cert, kind: str, accepted: bool,

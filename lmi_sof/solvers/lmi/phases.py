@@ -627,16 +627,23 @@ def finish(ctx: Context, *, status: Status, message: str, G0, nit: int) -> SOFRe
         # non-stationary point (P-K alternation, ill-conditioned SDPs); that is a stall.
         # Predicted remaining decrease of a Newton step, relative: g'H^-1 g / (2 J).
         H = model.hess(pt)
-        lam = np.linalg.eigvalsh(0.5 * (H + H.T)) if H.size else np.zeros(0)
+        finite = bool(np.all(np.isfinite(H)) and np.all(np.isfinite(jac)))
+        try:
+            lam = np.linalg.eigvalsh(0.5 * (H + H.T)) if H.size and finite else np.zeros(0)
+        except np.linalg.LinAlgError:  # derivatives at a marginal loop
+            lam, finite = np.zeros(0), False
         if lam.size and lam[0] > 0:
             pred = float(jac @ np.linalg.solve(H, jac)) / (2.0 * max(abs(best.J), 1e-300))
         else:  # not locally convex: no model of the remaining decrease
-            pred = np.inf if np.linalg.norm(jac) > 0 else 0.0
+            pred = np.inf if not finite or np.linalg.norm(jac) > 0 else 0.0
         ctx.info["predicted_decrease"] = pred
         if status == Status.CONVERGED and pred > STATIONARITY_TOL:
             status = Status.STALLED
-            message += (f"; but the limit is not stationary: a Newton step would lower J by "
-                        f"{pred:.3g} (relative) > {STATIONARITY_TOL:g}")
+            message += ("; but the limit is not a certified local minimum: "
+                        + (f"a Newton step would lower J by {pred:.3g} (relative) > "
+                           f"{STATIONARITY_TOL:g}" if np.isfinite(pred) else
+                           "the Hessian of J there is not positive definite"
+                           + ("" if finite else " (not finite: a marginal loop)")))
     frame = ctx.frame
     keys = []
     for row in ctx.history:
