@@ -201,6 +201,13 @@ def test_failed_lqr_is_not_a_proof_of_no_sof():
     assert res.J <= 1.01 * lmi_sof.solve(prob, "newton").J
 
 
+def test_marginal_start_is_a_status_not_a_crash():
+    """COMPleib TF3: the phase-1 gain is within the decay margin of the axis (no P_sigma)."""
+    res = lmi_sof.solve(lmi_sof.models.compleib("TF3"), "ilmi", time_limit=60)
+    assert res.status != Status.SOLVER_ERROR, res.info.get("traceback")
+    assert "traceback" not in res.info
+
+
 def test_bad_options_raise():
     prob = lmi_sof.models.helicopter("lq")
     for bad in ({"step": "newton"}, {"linearise": "x"}, {"max_steps": 0}, {"nope": 1}):
