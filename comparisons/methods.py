@@ -39,7 +39,7 @@ HARNESS_OPTIONS = frozenset({"max_n", "max_nvar"})
 SDP_SIZE_CAP = 20
 
 #: SDP methods the cap does not apply to: ``ilmi`` solves its phase-2 steps by Riccati
-#: elimination when ``D21 = 0`` (no SDP) and runs its phase-1 SDP only up to 40 states;
+#: elimination (no SDP) and runs its phase-1 SDP only up to 40 states;
 #: the per-run budget bounds the rest (the aircraft converges in ~15 s, the CRM in ~50 s).
 UNCAPPED = ("ilmi",)
 
