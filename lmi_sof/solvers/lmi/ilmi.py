@@ -47,7 +47,7 @@ that step's Hessian (:mod:`lmi_sof.solvers.lmi.splitting`; no extra solve), and 
 twice the last ``τ`` after a step whose line search met the domain boundary (halving
 that floor after each step that did not). Measured (``results/ilmi_scaling.md``, classical
 -> automatic): HE1-lq plain steps 1128 -> 147, HE1-h2 3356 -> 267; the aircraft 103 -> 34
-steps (110 s -> 13 s); the CRM 29 steps, 48 s, where the classical step is still 22 %
+steps (87 s -> 13 s); the CRM 29 steps, 48 s, where the classical step is still 21 %
 above the optimum after 600 s.
 
 Stopping rule: the accepted bound decreased by at most ``tol`` relative to the bound
