@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from sof_fixtures import check_step_derivatives
 
 import lmi_sof
 from lmi_sof.solvers.lmi.fractional_step import FractionalRiccatiStep
@@ -53,18 +54,7 @@ def test_fractional_step_derivatives(tau):
     _, sd, G, X = _setup([0.3, 0, 0, 0.2], 0.8)
     step = FractionalRiccatiStep(sd, eps=1e-10)
     step.set_point(X, center=0.95 * G, tau=tau)
-    th = sd.theta_of(G)
-    pt = step.evaluate(th)
-    g, H = step.grad(pt), step.hess(pt)
-    h = 1e-6
-    E = np.eye(sd.k)
-    gf = np.array([(step.evaluate(th + h * e).phi - step.evaluate(th - h * e).phi) / (2 * h)
-                   for e in E])
-    Hf = np.array([(step.grad(step.evaluate(th + h * e)) - step.grad(step.evaluate(th - h * e)))
-                   / (2 * h) for e in E])
-    assert np.linalg.norm(g - gf) <= 1e-6 * np.linalg.norm(g)
-    assert np.linalg.norm(H - Hf) <= 1e-5 * np.linalg.norm(H)
-    assert np.linalg.eigvalsh(H)[0] > 0  # convex
+    pt = check_step_derivatives(step, sd.theta_of(G))
     # the step objective bounds the certificate's own cost tr(B_cl' P- B_cl) from above
     Bcl = sd.B1 - sd.B @ pt.G @ sd.D21
     assert pt.phi >= float(np.sum(Bcl * (pt.P @ Bcl)))

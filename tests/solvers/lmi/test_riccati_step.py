@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from sof_fixtures import check_step_derivatives
 
 import lmi_sof
 from lmi_sof.bounds import lqr_solution
@@ -57,24 +58,7 @@ def test_gradient_and_hessian_match_finite_differences():
     sd, G, X = _setup(5, 2, 2, 2, 0.7)
     step = RiccatiConvexStep(sd, eps=1e-10)
     step.set_point(X)
-    _check_derivatives(step, sd.theta_of(G))
-
-
-def _check_derivatives(step, th):
-    """Gradient and Hessian of ``φ_X`` against central differences; convexity at ``th``."""
-    pt = step.evaluate(th)
-    g, H = step.grad(pt), step.hess(pt)
-    h = 1e-6
-    E = np.eye(len(th))
-    gf = np.array([(step.evaluate(th + h * e).phi - step.evaluate(th - h * e).phi) / (2 * h)
-                   for e in E])
-    Hf = np.array([(step.grad(step.evaluate(th + h * e)) - step.grad(step.evaluate(th - h * e)))
-                   / (2 * h) for e in E])
-    assert np.linalg.norm(g - gf) <= 1e-6 * np.linalg.norm(g)
-    assert np.linalg.norm(H - Hf) <= 1e-5 * np.linalg.norm(H)
-    # convex: the partial minimum of a jointly convex problem
-    assert np.linalg.eigvalsh(H)[0] > 0
-    return pt
+    check_step_derivatives(step, sd.theta_of(G))
 
 
 def test_infeasible_gain_has_infinite_step_objective():
@@ -156,7 +140,7 @@ def test_proximal_step_derivatives_and_majorisation():
     step = RiccatiConvexStep(sd, eps=1e-10)
     Gc = 0.9 * G
     step.set_point(X, center=Gc, tau=3.0)
-    pt = _check_derivatives(step, sd.theta_of(G))
+    pt = check_step_derivatives(step, sd.theta_of(G))
     # the eliminated P satisfies the true Lyapunov inequality: tr(W3 P) >= J(G)
     Acl, W1 = step.closed_loop(pt.G)
     Lam = np.linalg.eigvalsh(Acl.T @ pt.P + pt.P @ Acl + W1)
