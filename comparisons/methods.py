@@ -225,8 +225,8 @@ def method_groups() -> dict[str, tuple[str, ...]]:
     sweep = [n for n in ("newton", "ilmi", "bfgs", "anderson-moore") if n in table]
     return {"all": every, "main": every,
             "sweep": tuple(_capped(n, table) for n in sweep),
-            "heavy": tuple(lab for n in names if n in ("newton", "ilmi", "ilmi-ls")
-                           for lab in ((n, "ilmi[tau=1.0]") if n == "ilmi" else (n,))),
+            "heavy": tuple(lab for lab in ("newton", "ilmi", "ilmi[tau=1.0]", "ilmi-ls")
+                           if lab.split("[")[0] in table),
             "descent": tuple(n for n in names if not sdp(n))}
 
 

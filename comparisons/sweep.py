@@ -36,7 +36,7 @@ LOCAL = "results/local"
 #: (``ilmi`` on the CRM takes ~50 s on a quiet machine, every other run < 20 s).
 #: ``sweep``: all 62 COMPleib problems x Newton, ILMI and two baselines.
 #: ``heavy``: the aircraft and the CRM (277 states) with Newton, ``ilmi``, the classical
-#: splitting ``ilmi[tau=1.0]`` (23 % above the optimum on the CRM after 600 s) and
+#: splitting ``ilmi[tau=1.0]`` (21 % above the optimum on the CRM after 600 s) and
 #: ``ilmi-ls`` (refuses n > 60 itself): one run per core, each with up to 12 GiB and 600 s.
 #: ``weights``: the aircraft and the CRM under control weights x0.1, x1, x10 (descent methods).
 PRESETS: dict[str, dict] = {

@@ -35,7 +35,6 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import LinAlgError, cho_factor, cho_solve
 
-from .lmi_blocks import ScaledData
 from .riccati_step import RiccatiConvexStep, StepPoint
 
 __all__ = ["FractionalRiccatiStep"]
@@ -45,9 +44,6 @@ class FractionalRiccatiStep(RiccatiConvexStep):
     """``φ_X(θ) = tr(V' (2X - P-)^-1 V)``: the convex step for ``D21 != 0`` (module docstring)."""
 
     _handles_d21 = True
-
-    def __init__(self, sd: ScaledData, *, eps: float = 0.0, shift: float = 0.0):
-        super().__init__(sd, eps=eps, shift=shift)
 
     def _noise(self, G: np.ndarray) -> np.ndarray:
         """``B_cl(G) = B1 - B G D21`` (scaled)."""
@@ -87,22 +83,16 @@ class FractionalRiccatiStep(RiccatiConvexStep):
             pt._grad = g + sd.Mmap.T @ direct.ravel()
         return pt._grad
 
-    def _dP_all(self, pt: StepPoint) -> np.ndarray:
-        """``P_i = dP-[Δ_i]`` for every free direction (k, n, n)."""
-        sd = self.sd
-        _, E = self._adjoint(pt)
-        out = np.empty((sd.k, sd.n, sd.n))
-        for i in range(sd.k):
-            R1 = sd.C.T @ self.dirs[i].T @ E
-            out[i] = pt.lyap.solve_observability(R1 + R1.T)
-        self.nsolve += sd.k
-        return out
+    def _B_dP(self, pt: StepPoint, E: np.ndarray) -> np.ndarray:
+        """``B'P_i``, from the full ``P_i = dP-[Δ_i]`` (kept: the noise terms need them)."""
+        pt._Pd = np.array([self._dD(pt, e) for e in np.eye(self.sd.k)])  # (k, n, n)
+        return np.einsum("nm,inl->iml", self.sd.B, pt._Pd)
 
     def hess(self, pt: StepPoint) -> np.ndarray:
-        H = super().hess(pt)
+        H = super().hess(pt)  # sets pt._Pd through _B_dP
         sd = self.sd
         cf, _, Y = pt._frac
-        Pd = self._dP_all(pt)
+        Pd = pt._Pd
         XB = self.X @ sd.B
         dV = np.array([-XB @ self.dirs[i] @ sd.D21 for i in range(sd.k)])  # (k, n, q)
         U = np.array([cho_solve(cf, dV[i]) for i in range(sd.k)])  # M^-1 dV_i

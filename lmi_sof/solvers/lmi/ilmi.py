@@ -207,8 +207,8 @@ def ilmi(problem, G0=None, *, frame=None, step: str = "auto",
     verbose : bool
     fallback, cao_max_outer, scaling, cert_rtol, solver_options
         As for the phase-1 machinery (:mod:`lmi_sof.solvers.lmi.phases`);
-        ``cert_rtol`` is the relative tolerance ``τ`` of both Cholesky checks
-        (``P + τ ||P||_F I`` and the Lyapunov inequality, balanced coordinates).
+        ``cert_rtol`` is the relative tolerance ``δ`` of both Cholesky checks
+        (``P + δ ||P||_F I`` and the Lyapunov inequality, balanced coordinates).
 
     Returns
     -------
@@ -310,11 +310,11 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
     mixer = AndersonMixer(depth) if accelerate else None
     adaptive = tau == "auto"
     tau_now = 1.0 if adaptive else float(tau)
-    floor = [1.0]
+    floor = 1.0  # lower limit of the automatic τ (raised after boundary-bound steps)
 
     def rule(parts):
         t, ctx.info["predicted_rate"] = choose_tau(parts)
-        return min(max(t, floor[0]), TAU_MAX)
+        return min(max(t, floor), TAU_MAX)
     bounds = [ctx.best.bound]
     best_theta = sd.theta_of(G)
     x, X, mixed = best_theta, _accepted_point(st, ctx, G), False
@@ -346,12 +346,12 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
             if not cert.ok:
                 ctx.n_violations += 1
                 ctx.max_violation = max(ctx.max_violation, max(cert.riccati_residual, 0.0))
-                _row(ctx, nit, sol, cert, kind, False, sol.tau)
+                _row(ctx, nit, sol, cert, kind, False)
                 return (Status.UNCERTIFIED, f"convex step {nit}: its certificate failed the "
                         f"Cholesky check ({cert.message}); returning the last certified "
                         "iterate", nit)
         if cert is None or cert.bound > bounds[-1]:
-            _row(ctx, nit, sol, cert, "rejected" if mixed else kind, False, sol.tau)
+            _row(ctx, nit, sol, cert, "rejected" if mixed else kind, False)
             if not mixed:
                 # a plain step from the last accepted point cannot increase the bound
                 # except by rounding: the bound has reached its floating-point floor
@@ -375,11 +375,11 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
         ctx.best = Iterate(Gs=pt.G, Ps=pt.P, G_hat=sd.physical(pt.G), bound=cert.bound,
                            J=cert.J, cert=cert, P_phys=sd.P_physical(pt.P))
         bounds.append(cert.bound)
-        _row(ctx, nit, sol, cert, kind, True, sol.tau)
+        _row(ctx, nit, sol, cert, kind, True)
         if adaptive:
             # a step whose line search left the domain had its minimiser at the domain's
             # boundary: the linearisation gap, not the curvature, limited it
-            floor[0] = 2.0 * sol.tau if sol.infeasible_trials else max(1.0, floor[0] / 2.0)
+            floor = 2.0 * sol.tau if sol.infeasible_trials else max(1.0, floor / 2.0)
         tx = pt.theta
         if _stalled(bounds, ctx.tol, ctx.patience):
             return (Status.CONVERGED, f"bound decreased by at most {ctx.tol:g} (relative) over "
@@ -399,8 +399,7 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
         X = _accepted_point(st, ctx, sd.gain_of(x))
 
 
-def _row(ctx: Context, nit: int, sol, cert, kind: str, accepted: bool,
-         tau: float = 1.0) -> None:
+def _row(ctx: Context, nit: int, sol, cert, kind: str, accepted: bool) -> None:
     best = ctx.best
     pt = sol.point
     row = {
@@ -419,13 +418,13 @@ def _row(ctx: Context, nit: int, sol, cert, kind: str, accepted: bool,
         "solver_iterations": 0, "time": ctx.elapsed(), "retry": None, "margin_level": 0,
         "nlyap": ctx.info.get("nlyap", 0),
         "strict": bool(cert.strict) if cert is not None else False,
-        "tau": tau,
+        "tau": sol.tau,
     }
     ctx.history.append(row)
     if ctx.verbose:
         print(f"[ilmi] riccati {nit:5d} {kind:>8s} bound {best.bound:.12g} J {best.J:.12g} "
               f"inner {sol.inner_iterations} ev {sol.evaluations} out {sol.infeasible_trials} "
-              f"tau {tau:.3g} "
+              f"tau {sol.tau:.3g} "
               f"t {row['time']:.2f}s")
 
 

@@ -209,9 +209,8 @@ class RiccatiConvexStep:
         if tau > 1.0 and center is None:
             raise ValueError("tau > 1 needs the centre gain of the proximal term")
         self.X = 0.5 * (X + X.T)
-        self.tau = float(tau)
         self.center = None if center is None else np.asarray(center, dtype=float)
-        self.S = self.S_R / self.tau
+        self._set_tau(tau)
 
     def _set_tau(self, tau: float) -> None:
         """Change ``τ`` keeping ``X`` and the centre (before the first step of a solve)."""
@@ -394,14 +393,18 @@ class RiccatiConvexStep:
         V = self._B_dP(pt, E)
         CLC = sd.C @ L @ sd.C.T
         Jg = sd.Mmap.T  # rows: vec(Δ_i)
-        T1 = 2.0 * self.tau * Jg @ np.kron(sd.Quu, CLC) @ Jg.T
         VL = V @ L  # (k, m, n)
         M = VL @ sd.C.T  # B'Pi L C', (k, m, p)
         Xc = Jg @ M.reshape(k, -1).T  # Xc[j, i] = <Δj, B'Pi L C'>
-        T4 = (2.0 / self.tau) * np.einsum("ab,jbl,ial->ij", sd.Rinv, VL, V)
-        H = T1 - 2.0 * (Xc + Xc.T) + T4
-        # the parts at τ = 1, for the choice of the next splitting (``split_parts``)
-        pt._parts = (T1 / self.tau, -2.0 * (Xc + Xc.T), T4 * self.tau)
+        # the parts at τ = 1 (R-term, cross term, S-term), kept for choose_tau in minimise
+        pt._parts = (2.0 * Jg @ np.kron(sd.Quu, CLC) @ Jg.T, -2.0 * (Xc + Xc.T),
+                     2.0 * np.einsum("ab,jbl,ial->ij", sd.Rinv, VL, V))
+        return self._assemble(pt._parts)
+
+    def _assemble(self, parts) -> np.ndarray:
+        """The Hessian ``τ A + cross + B / τ`` from its parts at ``τ = 1``."""
+        A, cross, B = parts
+        H = self.tau * A + cross + B / self.tau
         return 0.5 * (H + H.T)
 
     # ------------------------------------------------------------ minimiser
@@ -437,7 +440,6 @@ class RiccatiConvexStep:
             g = self.grad(pt)
             H = self.hess(pt)
             if it == 0 and choose_tau is not None and self.center is not None:
-                A, cross, B = pt._parts
                 old = self.tau
                 self._set_tau(choose_tau(pt._parts))
                 if self.tau != old and np.linalg.norm(pt.D) > 1e-12 * np.linalg.norm(self.X):
@@ -448,8 +450,7 @@ class RiccatiConvexStep:
                         return out(pt, 0, False, np.inf, "start point infeasible for the step")
                     g, H = self.grad(pt), self.hess(pt)
                 else:
-                    H = self.tau * A + cross + B / self.tau
-                    H = 0.5 * (H + H.T)
+                    H = self._assemble(pt._parts)
             if not (np.all(np.isfinite(H)) and np.all(np.isfinite(g))):
                 return out(pt, it, False, dec, "step derivatives not finite (the point is "
                            "at the domain boundary within rounding)")
@@ -459,12 +460,13 @@ class RiccatiConvexStep:
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
                 step = -U @ ((U.T @ g) / lam)
                 dec = float(-g @ step) / 2.0
+            if np.all(np.isfinite(step)) and dec <= rtol * abs(pt.phi):
+                return out(pt, it, True, dec, "Newton decrement below tolerance")
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
                 dD = self._dD(pt, step) if np.all(np.isfinite(step)) else None
             if dD is None or not np.isfinite(dec) or not np.all(np.isfinite(dD)):
                 return out(pt, it, False, dec, "Newton step not finite (ill-conditioned "
                            "step Hessian at the domain boundary)")
-            if dec <= rtol * abs(pt.phi):
-                return out(pt, it, True, dec, "Newton decrement below tolerance")
             # start where the last search ended (x2): near the domain boundary full steps
             # are infeasible for several iterations, and each infeasible trial costs a
             # failed Newton–Kleinman run
