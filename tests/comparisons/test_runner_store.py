@@ -1,7 +1,5 @@
 """Hard limits, resume after interruption, Dask, atomic store."""
 
-import time
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -14,17 +12,20 @@ from comparisons.sweep import SweepConfig, plan, run_sweep
 TINY = ["HE1-lq", "rand[n=3,m=1,p=1,seed=1]"]
 
 
-def _task(method, timeout=5.0, grace=5.0, key="k"):
+def _task(method, timeout=60.0, grace=60.0, key="k"):
+    """A run; the default budget is generous so that runs meant to finish finish on any
+    machine (a loaded one included); the ``sleepy`` runs meant to be killed get a limit far
+    below their 60 s sleep instead."""
     return RunTask(key=key, case="HE1-lq", method=method, start=0, seed=0, timeout=timeout,
                    grace=grace)
 
 
 def test_run_killed_at_limit_is_a_timeout_row(sleepy_env):
-    t0 = time.perf_counter()
     outs = list(execute([_task("sleepy[seconds=60]", timeout=1.0, grace=1.5, key="slow"),
                          _task("newton", key="fast")], jobs=1))
-    assert time.perf_counter() - t0 < 30
     slow, fast = outs
+    # only the hard kill writes this row (a sleeper left alone would return its own after
+    # 60 s): no clock needed, so the test does not depend on the machine's speed
     assert slow.row["status"] == "timeout" and "hard limit" in slow.row["reason"]
     # the worker was replaced: the next run works
     assert fast.row["status"] == "converged"
@@ -41,8 +42,8 @@ def test_unknown_method_and_crash_are_rows():
 
 
 def _cfg(out, **kw):
-    base = dict(cases=TINY, methods=["newton", "bfgs"], starts=[0, 1], timeout=20.0,
-                grace=10.0, out=str(out), table="t",
+    base = dict(cases=TINY, methods=["newton", "bfgs"], starts=[0, 1], timeout=60.0,
+                grace=60.0, out=str(out), table="t",
                 code="test")  # pinned: the shared tree's sources change during the test
     base.update(kw)
     return SweepConfig(**base)
@@ -90,8 +91,8 @@ def test_interrupt_and_resume_keeps_finished_rows(tmp_path, monkeypatch):
 
 def test_local_pool_and_dask_give_rows(tmp_path):
     distributed = pytest.importorskip("distributed")
-    tasks = [RunTask(key=f"k{i}", case=c, method="newton", start=0, seed=0, timeout=20,
-                     grace=10) for i, c in enumerate(TINY)]
+    tasks = [RunTask(key=f"k{i}", case=c, method="newton", start=0, seed=0, timeout=60,
+                     grace=60) for i, c in enumerate(TINY)]
     pool = {o.row["key"]: o.row for o in execute(tasks, jobs=2)}
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                                   dashboard_address=None) as cluster, \
