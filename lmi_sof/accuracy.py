@@ -156,6 +156,10 @@ def _verdict(J: float, err: float, floor: float, rtol: float, how: str) -> Point
                          how)
 
 
+#: the double-precision residual estimate decides when it is below this fraction of the
+#: tolerance; otherwise the extended-precision test runs
+_FAST_FRACTION = 0.01
+
 #: Rounding errors of extended-precision sums are estimated as independent: their sum
 #: has a standard deviation sqrt(sum of squares) x u_ld; this many of those is the bound.
 #: (The worst case, u_ld x the sum of absolute values, is 300x the true error on COMPleib
@@ -169,15 +173,39 @@ def _sum_rounding(terms) -> float:
     return _SIGMAS * _U_LD * float(np.sqrt(np.sum(t * t)))
 
 
-def _product_rounding(A, P, S) -> float:
-    """Rounding of ``tr((A P) S)`` with ``A P`` formed in extended precision (independent errors).
+def _product_rounding(A, P, S, u: float = _U_LD) -> float:
+    """Rounding of ``tr((A P) S)`` with ``A P`` formed in a precision of unit roundoff ``u``
+    (extended by default; independent errors).
 
     ``(A P)_ij`` carries ``sum_k eps_ijk A_ik P_kj``, of variance ``u^2 ((A∘A)(P∘P))_ij``;
     weighted by ``S_ji`` and summed.
     """
     A, P, S = (np.asarray(X, dtype=float) for X in (A, P, S))
     var = ((A * A) @ (P * P)) * (S.T * S.T)
-    return _SIGMAS * _U_LD * float(np.sqrt(np.sum(var)))
+    return _SIGMAS * u * float(np.sqrt(np.sum(var)))
+
+
+def _double_residual_error(P, S, Acl, dA, F1, F3) -> float:
+    """The residual estimate of the extended-precision test, computed in double precision.
+
+    ``J - tr(P W3) = tr(R S)`` to first order with ``R = A_cl'P + P A_cl + W1``; in double
+    the residual's own rounding, ``~u |A_cl||P||S|`` (statistically, as in
+    :func:`_product_rounding`), and that of forming ``W1``, ``W3`` and ``tr(P W3)`` are
+    added. Where this is far below the tolerance it decides, at BLAS speed (the extended
+    products cost about 3 Schur forms at n = 100: most of a Newton iteration).
+    ``dA``: the rounding of forming ``A_cl`` (extended minus double), in double.
+    """
+    u = UNIT_ROUNDOFF
+    W1, W3 = F1.T @ F1, F3 @ F3.T
+    AS = Acl @ S + dA @ S
+    corr = 2.0 * float(np.sum(P * AS.T)) + float(np.sum(W1 * S))
+    aF1, aF3 = np.abs(F1), np.abs(F3)
+    rnd = (2.0 * _product_rounding(Acl.T, P, S, u)
+           + _SIGMAS * u * float(np.sqrt(np.sum((2.0 * P * AS.T) ** 2)))
+           + _SIGMAS * u * float(np.sqrt(np.sum(((aF1.T @ aF1) * S) ** 2)))
+           + _SIGMAS * u * float(np.sqrt(np.sum(((aF3 @ aF3.T) * P) ** 2)))
+           + _SIGMAS * u * float(np.sqrt(np.sum((P * W3) ** 2))))
+    return 2.0 * abs(corr) + rnd
 
 
 def _zero_floor(work, G, radius: float) -> float:
@@ -232,7 +260,14 @@ def assess(pt, work, *, rtol: float = TRUST_RTOL) -> PointAccuracy:
         # computed J is 1.3e-6 off while every other estimate says 1e-11; NN11 at gains of
         # 1e9: a mode at -8.7 with a condition number of 1e6 against a backward error 1e-5)
         return PointAccuracy(np.inf, 0.0, np.inf, False, "unresolved abscissa")
+    fast = None
     if n <= LD_MAX_N and EXTENDED_PRECISION:
+        fast = _double_residual_error(pt.P, pt.S, Acl, (Al - Acl).astype(float), F1, F3)
+        if not fast <= _FAST_FRACTION * rtol * abs(J):
+            fast = None
+    if fast is not None:
+        err, how = fast, "residual (double)"
+    elif n <= LD_MAX_N and EXTENDED_PRECISION:
         # the true residual of the computed Gramians, R = A_cl'P + P A_cl + W1 with the
         # loop and the weights formed in extended precision, covers to first order every
         # error of double precision: forming A_cl, factorising it, the triangular solves.

@@ -70,6 +70,24 @@ def test_cheap_estimate_covers_the_true_error(boundary_points, balance):
     assert verdicts[0] and not verdicts[-1]
 
 
+def test_double_residual_estimate_covers_the_true_error_where_it_decides(boundary_points):
+    # the BLAS-speed residual estimate decides only far below the tolerance; where it does,
+    # the true (60-digit) error is below it, and near the boundary it defers to the
+    # extended-precision test
+    prob, gains, truth = boundary_points
+    hows = []
+    for G, J_true in zip(gains, truth, strict=True):
+        pt = CostModel(prob, balance=False).point(G)
+        acc = pt.accuracy
+        hows.append(acc.how)
+        if acc.how == "residual (double)":
+            assert abs(pt.J - J_true) <= acc.abs_err
+            assert acc.rel_err <= accuracy._FAST_FRACTION * accuracy.TRUST_RTOL
+    assert hows[-1] != "residual (double)"
+    if prob.name != "TF1":  # TF1: |P| reaches 6e12 where S is small, the double floor never decides
+        assert hows[0] == "residual (double)"
+
+
 def test_refined_evaluation_is_accurate_to_its_stated_error(boundary_points):
     prob, gains, truth = boundary_points
     gained = False
