@@ -2,22 +2,33 @@
 
 from __future__ import annotations
 
+import importlib
+from types import SimpleNamespace
+
+import control
 import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
 import lmi_sof
+from comparisons.gla import fixed_order
 from comparisons.gla.fixed_order import (
+    NOISE_FLOOR,
     compensated_system,
     compensator_margins,
     controller_like,
+    gla_rows,
     h2_check,
     lqg_compensator,
 )
 from lmi_sof.augment import augment, compensated_loop, controller, realize
 from lmi_sof.gla.evaluate import evaluate
-from lmi_sof.gla.gusts import discrete_gust_set
+from lmi_sof.gla.gusts import CRM_MASS, discrete_gust_set, one_minus_cosine
 from lmi_sof.gla.margins import margins
+from lmi_sof.gla.posing import gla_problem
+from lmi_sof.gla.sensors import Sensor, SensorSet, append_sensors
+from lmi_sof.gla.system import Channel, FlightPoint, GLASystem, Limits
+from lmi_sof.gla.turbulence import von_karman_filter
 
 #: a stabilising GLA gain of the regional aircraft (tests/gla/test_gla_margins.py)
 G_REGIONAL = np.array([[3.34e-05, 6.34e-04, 2.74e-03, -3.98e-01],
@@ -107,3 +118,103 @@ def test_h2_check_and_the_lqg_reference():
     J_true = h2_check(he, mats)
     assert J_true <= J_floor                                           # the floor costs
     assert np.isfinite(J_true) and compensated_loop(he, mats).nstates == 2 * he.n
+
+
+#: the toy aircraft's in-plane mode: 5 Hz at 0.4 % damping, neither excited, driven nor seen
+W_IN, ZETA_IN = 2 * np.pi * 5.0, 0.004
+
+
+def _toy_aircraft() -> GLASystem:
+    """A 3 Hz wing mode driven by a first-order surface and the gust, a strain-gauge load
+    sensor, and an in-plane mode no loop moves (the regional aircraft has such modes): the
+    least-damped mode of every closed loop, which the moved modes' damping leaves out."""
+    V, w0, z0, wa = 200.0, 2 * np.pi * 3.0, 0.05, 2 * np.pi * 10.0
+    Z = np.zeros
+    A = Z((5, 5))              # q, q', delta, in-plane a, a'
+    A[0, 1] = 1.0
+    A[1, :3] = [-w0 ** 2, -2 * z0 * w0, -300.0]
+    A[2, 2] = -wa
+    A[3:, 3:] = [[0, 1], [-W_IN ** 2, -2 * ZETA_IN * W_IN]]
+    Bu, Bg = Z((5, 1)), Z((5, 1))
+    Bu[2, 0], Bg[1, 0] = wa, 5.0
+    C = np.vstack([[1e4, 0, 0, 0, 0], [0, 0, 1, 0, 0], [0, 0, -wa, 0, 0], A[1]])
+    Du, Dg = np.array([[0.0], [0], [wa], [0]]), np.array([[0.0], [0], [0], [5.0]])
+    names = ("load", "delta", "delta_rate", "acc")
+    gust = Channel(A=A, Bu=Bu, Bw=Bg, C=C, Du=Du, Dw=Dg, Cy=Z((0, 5)), Dyu=Z((0, 1)),
+                   Dyw=Z((0, 1)), output_names=names, measurement_names=(), input_names=("w",))
+    f = von_karman_filter(sigma=1.0, velocity=V)
+    turb = Channel(A=np.block([[A, Bg @ f.C[:1]], [Z((f.n, 5)), f.A]]),
+                   Bu=np.vstack([Bu, Z((f.n, 1))]), Bw=np.vstack([Z((5, 1)), f.B]),
+                   C=np.hstack([C, Dg @ f.C[:1]]), Du=Du, Dw=Z((4, 1)), Cy=Z((0, 5 + f.n)),
+                   Dyu=Z((0, 1)), Dyw=Z((0, 1)), output_names=names, measurement_names=(),
+                   input_names=("turbulence",))
+    sensors = SensorSet("load", (Sensor("load", noise_rms=0.01),), "one strain gauge")
+
+    def signal(t, gust_length, amplitude):
+        return one_minus_cosine(t, gust_length=gust_length, velocity=V,
+                                amplitude=amplitude)[0][:, None]
+
+    return GLASystem(name="toy", flight=FlightPoint(0.6, V, 0.6, 7000.0),
+                     gust=append_sensors(gust, sensors, with_noise=False),
+                     turbulence=append_sensors(turb, sensors, with_noise=True),
+                     gust_signal=signal, loads=("load",), comfort=("acc",),
+                     limits=Limits(deflection={"delta": 0.2}, rate={"delta_rate": 2.0},
+                                   unit="rad"),
+                     sensor_set="load", mass=CRM_MASS, meta={"sensors": sensors},
+                     references={"load": 100.0})
+
+
+def _gain_margin_db(gms) -> float:
+    """The smaller of the upward and downward gain margins (dB) from python-control's gains."""
+    up = min((g for g in gms if g > 1), default=np.inf)
+    down = max((g for g in gms if g < 1), default=0.0)
+    with np.errstate(divide="ignore"):
+        return min(20 * np.log10(up), -20 * np.log10(down))
+
+
+def test_gla_rows_take_the_margins_of_k_p_and_the_moved_modes_damping(monkeypatch):
+    """The GLA rows of the order study on a toy aircraft: evaluate() never computes its own
+    margins of the compensated system (every compensator state a sensor channel: 13 GB at
+    the CRM's full order), the margins are those of the loop K P broken at the surface (P K
+    at the sensor: the same loop here, one of each), and the damping is that of the modes the
+    compensator moves, not of the in-plane mode it cannot: checked against python-control's
+    loop and the eigenvalues of its closed loop."""
+    system = _toy_aircraft()
+    ac = SimpleNamespace(key="toy", problem=gla_problem(system, rho=1.0), system=system,
+                         wrbm="load", nu=NOISE_FLOOR * np.array(
+                             [s.noise_intensity for s in system.meta["sensors"].sensors]))
+    comps = []
+
+    def recorded(system_, comp):      # the designs, in the rows' order
+        comps.append(comp)
+        return compensated_system(system_, comp)
+
+    def refused(*args, **kwargs):
+        raise AssertionError("evaluate() computed the margins of the compensated system")
+
+    monkeypatch.setattr(fixed_order, "compensated_system", recorded)
+    # the module, not the function lmi_sof.gla re-exports under its name
+    monkeypatch.setattr(importlib.import_module("lmi_sof.gla.evaluate"), "loop_margins", refused)
+    rows, _ = gla_rows(ac, (0, 1), newton_limit=60.0)
+    ch = system.gust
+    assert [r["order"] for r in rows] == [0, 1, ac.problem.n] and len(comps) == 3
+    plant = control.ss(ch.A, ch.Bu, ch.Cy, ch.Dyu)
+    fixed = np.linalg.eigvals(ch.A[3:5, 3:5])
+    for row, comp in zip(rows, comps, strict=True):
+        K = comp.statespace
+        gms, pms = control.stability_margins(K * plant, returnall=True)[:2]
+        assert row["GM_min_dB"] == pytest.approx(_gain_margin_db(gms), rel=1e-6), row["design"]
+        pm = min(np.abs((np.asarray(pms) + 180.0) % 360.0 - 180.0), default=np.inf)
+        assert row["PM_min_deg"] == pytest.approx(pm, rel=1e-6), row["design"]
+        lam = np.linalg.eigvals(control.feedback(plant, K).A)     # u = -K y
+        # one copy of the in-plane pair, the plant's (exactly); the full-order LQG has its own,
+        # a compensator state that compensated_system starts at -1: a moved mode
+        for mu in fixed:
+            i = np.argmin(np.abs(lam - mu))
+            assert abs(lam[i] - mu) <= 1e-9 * abs(mu)
+            lam = np.delete(lam, i)
+        osc = lam[lam.imag != 0]
+        zeta = float(np.min(-osc.real / np.abs(osc)))
+        assert row["moved_min_damping"] == pytest.approx(zeta, rel=1e-6), row["design"]
+    # the designs move the wing mode: the in-plane damping would be no check at all
+    assert min(r["moved_min_damping"] for r in rows[:2]) > 2 * ZETA_IN

@@ -8,6 +8,7 @@ from sof_fixtures import check_step_derivatives
 
 import lmi_sof
 from lmi_sof.bounds import lqr_solution
+from lmi_sof.lyapunov import closed_loop_factorization
 from lmi_sof.solvers.lmi.lmi_blocks import CLARABEL_SETTINGS, scale_problem
 from lmi_sof.solvers.lmi.riccati_step import RiccatiConvexStep, riccati_reason
 from lmi_sof.solvers.lmi.sdp_step import ConvexConcaveSDP
@@ -164,3 +165,41 @@ def test_domain_refuses_an_indefinite_certificate(monkeypatch):
         P = (V * np.concatenate([[rel * scale], lam[1:]])) @ V.T
         monkeypatch.setattr(step, "riccati", lambda G, D0=None, P=P: (P - X, None, 1))
         assert step.evaluate(sd.theta_of(G)).feasible is feasible
+
+
+def test_derivatives_at_an_axis_mode_use_the_schur_form(monkeypatch):
+    """The modal form of a matrix with an eigenvalue at or right of the axis keeps only the
+    spectrum, but the step's gradient and Hessian still solve with ``Ã`` there (the CRM's
+    ILMI ended ``solver_error``): they must come from the Schur form instead."""
+    n, m, p = 30, 2, 3                 # n >= MODAL_MIN_N: the automatic path tries the modal form
+    rng = np.random.default_rng(0)
+    # +1e-9 instead of the CRM's rounding-level axis modes: the same branch, on any LAPACK
+    lam = np.concatenate([-np.linspace(0.5, 3.0, n - 1), [1e-9]])
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    T = np.diag(2.0 ** np.round(np.linspace(-10, 10, n)))   # graded: balancing changes it
+    A = T @ Q @ np.diag(lam) @ Q.T @ np.linalg.inv(T)
+    prob = lmi_sof.SOFProblem.lq(A, rng.standard_normal((n, m)), rng.standard_normal((p, n)),
+                                 np.eye(n), np.eye(m), np.eye(n))
+    # unscaled: the scaling balances A itself, and the modal form of a balanced matrix is
+    # never tried (Ã = A_cl + S D- is not balanced on the CRM)
+    sd = scale_problem(prob, scaling=False)
+    theta = np.zeros(sd.k)
+    assert not np.any(sd.gain_of(theta))                    # Ã = A at this point
+    assert closed_loop_factorization(sd.A).V is None         # the premise: spectrum only
+
+    def grad_hess(path):
+        step = RiccatiConvexStep(sd)
+        step.path = path
+        step.set_point(np.eye(n))
+        # D- = 0, so P- = X > 0: a feasible point whose Ã is A
+        monkeypatch.setattr(step, "riccati", lambda G, D0=None: (np.zeros((n, n)), None, 1))
+        pt = step.evaluate(theta)
+        assert pt.feasible
+        return step.grad(pt), step.hess(pt), pt.lyap.kind
+
+    g, H, kind = grad_hess("auto")
+    g_ref, H_ref, _ = grad_hess("schur")
+    assert kind == "schur"
+    np.testing.assert_array_equal(g, g_ref)
+    np.testing.assert_array_equal(H, H_ref)
+    assert np.all(np.isfinite(g)) and np.all(np.isfinite(H))
