@@ -76,6 +76,7 @@ BASELINE_CAP = 120.0
 PROFILE_TARGETS = (
     ("factorisation of A_cl", "lmi_sof.cost", "closed_loop_factorization"),
     ("cost solve (J)", "lmi_sof.cost", "_cost_solve"),
+    ("accuracy test (J trusted)", "lmi_sof.cost", "assess"),
     ("gradient", "lmi_sof.cost:CostModel", "grad"),
     ("Hessian", "lmi_sof.cost:CostModel", "hess"),
     ("stopping test (metric)", "lmi_sof.solvers.descent.loop", "stationarity"),

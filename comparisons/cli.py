@@ -113,7 +113,7 @@ def _add_preset(g) -> None:
     g.add_argument("--preset", choices=sorted(PRESETS), default=None,
                    help="start from a named configuration that writes the committed table "
                         "of the same name: 'main' (the default comparison: HE1, a COMPleib "
-                        "subset, aircraft, CRM, every method, starts 0,1, timeout 120 s), "
+                        "subset, aircraft, CRM, every method, starts 0,1, timeout 75 s), "
                         "'sweep' (all 62 COMPleib x newton, ilmi, bfgs, anderson-moore, "
                         "timeout 60 s), 'heavy' (aircraft and CRM with newton, ilmi, "
                         "ilmi[tau=1.0], ilmi-ls, timeout 600 s), 'weights' (control-weight "

@@ -34,8 +34,9 @@ LOCAL = "results/local"
 
 #: Named configurations; each writes the committed table of the same name under ``results/``.
 #: ``main``: the default comparison (HE1 both weightings, a COMPleib subset, the regional
-#: aircraft, the CRM; every method, ``ilmi-ls``/``ilmi-vk`` up to 20 states); 120 s a run
-#: (``ilmi`` on the CRM takes ~50 s on a quiet machine, every other run < 20 s).
+#: aircraft, the CRM; every method, ``ilmi-ls``/``ilmi-vk`` up to 20 states); 75 CPU s a run
+#: (``ilmi`` on the CRM from common start 1 takes ~50 s, every other run < 45 s, except
+#: Anderson-Moore on the CRM, which needs more than 120 s: its two runs were a third of the job).
 #: ``sweep``: all 62 COMPleib problems x Newton, ILMI and two baselines.
 #: ``heavy``: the aircraft and the CRM (277 states) with Newton, ``ilmi``, the classical
 #: splitting ``ilmi[tau=1.0]`` (21 % above the optimum on the CRM after 600 s) and
@@ -43,7 +44,7 @@ LOCAL = "results/local"
 #: ``weights``: the aircraft and the CRM under control weights x0.1, x1, x10 (descent methods).
 PRESETS: dict[str, dict] = {
     "main": {"table": "main", "cases": ["default"], "methods": ["main"], "starts": [0, 1],
-             "timeout": 120.0, "jobs": 2},
+             "timeout": 75.0, "jobs": 2},
     "sweep": {"table": "sweep", "cases": ["compleib"], "methods": ["sweep"], "starts": [0],
               "timeout": 60.0, "jobs": 2},
     "heavy": {"table": "heavy", "cases": ["aircraft", "crm"], "methods": ["heavy"],

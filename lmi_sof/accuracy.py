@@ -303,10 +303,10 @@ def assess(pt, work, *, rtol: float = TRUST_RTOL) -> PointAccuracy:
                 # the worst-case sum over all n^2 modal pairs is inconclusive (the CRM,
                 # n = 277: 2e-6 relative, where J agrees with the Schur path's to 2e-14):
                 # the Gramians' estimate of the Schur path, on P and S formed densely
-                err_g, ps_g = _gramians_error(pt, Acl, F1, F3, J, n,
-                                              amplification=max(float(lyap.cond), 1.0))
+                err_g, _ = _gramians_error(pt, Acl, F1, F3, J, n, ps=ps,
+                                           amplification=max(float(lyap.cond), 1.0))
                 if err_g < err:
-                    err, ps, how = err_g, ps_g, "gramians"
+                    err, how = err_g, "gramians"
         else:
             err, ps = _gramians_error(pt, Acl, F1, F3, J, n)
             how = "gramians"
@@ -315,8 +315,8 @@ def assess(pt, work, *, rtol: float = TRUST_RTOL) -> PointAccuracy:
     return _verdict(J, err, floor, rtol, how)
 
 
-def _gramians_error(pt, Acl, F1, F3, J: float, n: int, *,
-                    amplification: float = 1.0) -> tuple[float, float]:
+def _gramians_error(pt, Acl, F1, F3, J: float, n: int, *, amplification: float = 1.0,
+                    ps: float | None = None) -> tuple[float, float]:
     """Double-precision error estimate of ``J`` from both Gramians, and ``||P S||_2``.
 
     The two formulas ``tr(P W3)`` and ``tr(S W1)`` (their difference, four times) and the
@@ -324,9 +324,11 @@ def _gramians_error(pt, Acl, F1, F3, J: float, n: int, *,
     ``amplification``: ``κ(V)`` for solves in modal coordinates ``V`` (both formulas share
     the transformation's rounding, so their difference does not show it; random plants
     with ``Dyu``: 3e-15 relative against the Schur path where the difference says 2.5e-15).
+    ``ps``: ``||P S||_2`` where the caller has it.
     """
     P, S = pt.P, pt.S
-    ps = _power_norm(lambda x: P @ (S @ x), lambda x: S @ (P @ x), n)
+    if ps is None:
+        ps = _power_norm(lambda x: P @ (S @ x), lambda x: S @ (P @ x), n)
     W1, W3 = F1.T @ F1, F3 @ F3.T
     J_S = float(np.sum(S * W1))
     rnd = 2.0 * UNIT_ROUNDOFF * amplification * (
@@ -424,6 +426,9 @@ class CostEvaluation:
         The Lagrangian value after each step.
     balanced : bool
         Whether it was computed in the loop's balanced coordinates.
+    how : str
+        ``"refined"`` (extended-precision residuals) or ``"refined (double)"`` (the first
+        step's residuals in double decided, far below the tolerance).
     """
 
     J: float
@@ -435,6 +440,7 @@ class CostEvaluation:
     converged: bool
     history: list = field(default_factory=list)
     balanced: bool = False
+    how: str = "refined"
 
     def describe(self) -> str:
         """One line for messages."""
@@ -519,6 +525,41 @@ def _unresolved(lyap, E: float) -> tuple[bool, bool]:
     idx = np.flatnonzero(lam.real >= -zone)
     kap = eigenvalue_conditions(T, idx)
     return bool(np.any(lam[idx].real + kap * E >= 0.0)), True
+
+
+def _data_rounding(mA, dW1, dW3, P, S) -> float:
+    """What the extended-precision rounding of forming ``A_cl``, ``W1`` and ``W3`` moves ``J``
+    by: ``2 tr(P dA S) + tr(dW1 S) + tr(P dW3)`` (``mA``, ``dW1``, ``dW3``: their magnitudes)."""
+    return (_sum_rounding(2.0 * mA * (P @ S).T) + _sum_rounding(dW1 * np.abs(S))
+            + _sum_rounding(dW3 * np.abs(P)))
+
+
+def _double_step(lyap, A64, dA, W1, W3, P, S, data: float) -> tuple[float, float] | None:
+    """The first step of :func:`_evaluate`'s refinement with the residuals in double.
+
+    ``R_P = (A + dA)'P + P(A + dA) + W1`` and ``R_S`` at BLAS speed (``dA``: the rounding of
+    forming ``A_cl`` in double, from the extended-precision loop); the Lagrangian
+    ``tr(P W3) + tr(R_P S)``, its first-order error ``e = tr(R_P dS)`` and the residuals'
+    own rounding in double (statistical, as :func:`_product_rounding`), which the
+    extended-precision residuals would not have. Returns ``(J_L, 2 |e| + rounding)``, or
+    ``None`` when not finite. Where that error is far below the tolerance it decides (the
+    extended products are most of a Newton run's final check at n = 277: 23 Schur forms).
+    """
+    u = UNIT_ROUNDOFF
+    XP = A64.T @ P + dA.T @ P
+    XS = A64 @ S + dA @ S
+    RP = _sym(XP + XP.T + W1)
+    RS = _sym(XS + XS.T + W3)
+    J_l = float(np.sum(P * W3) + np.sum(RP * S))
+    if not np.isfinite(J_l):
+        return None
+    dS = lyap.solve_controllability(RS)
+    e = abs(float(np.sum(RP * dS)))
+    rnd = (2.0 * _product_rounding(A64.T, P, S, u)
+           + _SIGMAS * u * float(np.sqrt(np.sum((W1 * S) ** 2) + np.sum((W3 * P) ** 2)
+                                         + np.sum((RP * S) ** 2))))
+    err = 2.0 * e + rnd + data
+    return (J_l, err) if np.isfinite(err) else None
 
 
 def evaluate(problem, G_hat, *, rtol: float = TRUST_RTOL, max_steps: int = 6
@@ -624,8 +665,9 @@ def _evaluate(problem, G, *, rtol, max_steps, balance: bool) -> CostEvaluation:
         # an eigenvalue is within its own perturbation bound of the axis: stability itself
         # is not resolved, let alone the cost
         return CostEvaluation(np.nan, np.inf, np.inf, False, True, 0, False, [], balanced)
-    P = lyap.solve_observability(W1.astype(float)).astype(_LD)
-    S = lyap.solve_controllability(W3.astype(float)).astype(_LD)
+    W1d, W3d = W1.astype(float), W3.astype(float)
+    P = lyap.solve_observability(W1d)
+    S = lyap.solve_controllability(W3d)
     absA = np.abs(A64)
     # the rounding dF1 <= u_ld m1 of F1 moves W1 = F1'F1 by 2|F1|'|dF1| + |dF1|'|dF1|:
     # second order where F1 vanishes (a zero cost, COMPleib AC1); the same for W3
@@ -633,6 +675,18 @@ def _evaluate(problem, G, *, rtol, max_steps, balance: bool) -> CostEvaluation:
     dW1 = 2.0 * (aF1.T @ m1) + _U_LD * (m1.T @ m1)
     dW3 = 2.0 * (aF3 @ m3.T) + _U_LD * (m3 @ m3.T)
     floor0 = _zero_floor(problem, G, float(lyap.radius))
+    data = _data_rounding(mA, dW1, dW3, P, S)
+    # the double step decides only 100x below the tolerance: near the boundary, where the
+    # extended refinement must be seen to contract because |e| can understate the error
+    # (37x at COMPleib NN16, abscissa -5e-9), that factor still keeps the value inside it
+    if EXTENDED_PRECISION:
+        fast = _double_step(lyap, A64, (Acl - A64).astype(float), W1d, W3d, P, S, data)
+        if fast is not None and fast[1] <= _FAST_FRACTION * rtol * abs(fast[0]):
+            J = max(fast[0], 0.0)
+            acc = _verdict(J, fast[1], floor0, rtol, "refined (double)")
+            return CostEvaluation(J, acc.abs_err, acc.rel_err, acc.trusted, True, 0, True,
+                                  [fast[0]], balanced, acc.how)
+    P, S = P.astype(_LD), S.astype(_LD)
     hist: list[float] = []
     errs: list[float] = []
     res: list[float] = []
@@ -656,10 +710,8 @@ def _evaluate(problem, G, *, rtol, max_steps, balance: bool) -> CostEvaluation:
         # rounding of the extended-precision products and of the data themselves: J moves
         # by 2 tr(P dA S) + tr(dW1 S) + tr(P dW3) under the rounding dA, dW1, dW3 of
         # A_cl, W1, W3 (near the boundary this is the floor: COMPleib NN16 at margin 1e-11)
-        PS = P.astype(float) @ S.astype(float)
         rnd = (2.0 * _product_rounding(A64.T, P.astype(float), S.astype(float))
-               + _sum_rounding(2.0 * mA * PS.T) + _sum_rounding(dW1 * Sa)
-               + _sum_rounding(dW3 * Pa))
+               + _data_rounding(mA, dW1, dW3, P.astype(float), S.astype(float)))
         if not EXTENDED_PRECISION:
             rnd = max(rnd, 2.0 * UNIT_ROUNDOFF * float(np.sum(np.abs(W1.astype(float)) * Sa)))
         # residuals relative to their own rounding floor: the contraction test

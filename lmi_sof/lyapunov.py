@@ -823,7 +823,8 @@ def _block_eigenvalues(T: np.ndarray) -> np.ndarray:
 
 def closed_loop_factorization(A: np.ndarray, *, path: str = "auto",
                               max_cond: float = MODAL_MAX_COND, min_n: int = MODAL_MIN_N,
-                              hint: str | None = None, cluster_kappa: float = CLUSTER_KAPPA):
+                              hint: str | None = None, cluster_kappa: float = CLUSTER_KAPPA,
+                              solves: bool = False):
     """The factorisation used for every Lyapunov solve at one closed-loop matrix.
 
     Parameters
@@ -846,12 +847,16 @@ def closed_loop_factorization(A: np.ndarray, *, path: str = "auto",
     cluster_kappa : float
         Eigenvalue condition number above which an eigenvalue joins the cluster block
         (see ``CLUSTER_KAPPA``); smaller is more accurate and dearer.
+    solves : bool
+        ``True``: the factorisation must solve even where ``A`` is not stable to rounding
+        (a matrix whose eigenvalues lie at the axis, as the iterative LMI's Riccati
+        closed loops do): there the Schur form is returned, never a spectrum only.
 
     Returns
     -------
     SchurLyapunov or ModalLyapunov
-        For an unstable ``A`` only the spectrum is computed (``is_stable`` is ``False``
-        and no solve may be asked for).
+        For an unstable ``A`` (and ``solves=False``) only the spectrum is computed
+        (``is_stable`` is ``False`` and no solve may be asked for).
 
     Notes
     -----
@@ -868,10 +873,12 @@ def closed_loop_factorization(A: np.ndarray, *, path: str = "auto",
     Ab, d = _balance(A)
     if hint == "eigen":
         out = ModalLyapunov.build(Ab, max_cond=max_cond, scale=d, cluster_kappa=cluster_kappa)
-        if out is not None:
+        if out is not None and (out.V is not None or not solves):
             return out
     sf = schur(Ab, output="real")
     if np.max(np.diag(sf[0])) >= 0.0:
+        if solves:
+            return SchurLyapunov(schur_form=sf) if d is None else SchurLyapunov(A)
         # unstable: the spectrum is all that is needed
         if d is None:
             return SchurLyapunov(schur_form=sf)

@@ -102,6 +102,23 @@ def test_refined_evaluation_is_accurate_to_its_stated_error(boundary_points):
     assert gained
 
 
+def test_refined_evaluation_in_double_covers_the_true_error_where_it_decides(boundary_points):
+    # the independent evaluation's first step with double-precision residuals decides only
+    # far below the tolerance and away from the boundary; there the 60-digit error is below
+    # its stated error, and near the boundary the extended-precision refinement runs
+    prob, gains, truth = boundary_points
+    hows = []
+    for G, J_true in zip(gains, truth, strict=True):
+        ev = accuracy.evaluate(prob, G)
+        hows.append(ev.how)
+        if ev.how == "refined (double)":
+            assert abs(ev.J - J_true) <= ev.abs_err
+            assert ev.rel_err <= accuracy._FAST_FRACTION * accuracy.TRUST_RTOL
+    assert hows[-1] == "refined"
+    if prob.name != "TF1":
+        assert hows[0] == "refined (double)"
+
+
 def test_eigenvalue_conditions_match_left_right_eigenvectors():
     rng = np.random.default_rng(1)
     A = rng.standard_normal((7, 7))

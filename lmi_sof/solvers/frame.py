@@ -227,7 +227,10 @@ class RunFrame:
                                  "trusted": bool(ev.trusted or not ev.stable),
                                  "refinement_steps": int(ev.steps),
                                  "how": "independent evaluation: refined Gramians, "
-                                        "extended-precision residuals (lmi_sof.accuracy)",
+                                        + ("double-precision residuals far below the "
+                                           "tolerance" if ev.how == "refined (double)" else
+                                           "extended-precision residuals")
+                                        + " (lmi_sof.accuracy)",
                                  "time": time.process_time() - t_check}
             if ev.stable and not ev.trusted:
                 why = ("stability is not resolved (an eigenvalue within its rounding of "

@@ -16,18 +16,13 @@ from ...result import Status
 from ..frame import clock
 
 __all__ = ["DescentOutcome", "descent", "stationarity", "metric", "decrement", "Metric",
-           "STOPPING_RULE", "Termination"]
+           "STOPPING_RULE", "Termination", "start"]
 
 # Armijo slack for the full step: near the optimum J (a trace of Lyapunov solutions) is
 # only accurate to about cond * eps relative, so the exact Newton step may not show a
 # decrease; accepting it costs nothing when the gradient keeps falling. The point's own
 # accuracy estimate (CostPoint.J_rel_err) raises it where that is larger.
 _FULL_STEP_SLACK = 1e-12
-
-
-def _noise(pt) -> float:
-    """Changes of ``J`` below this are rounding at ``pt`` (absolute)."""
-    return max(_FULL_STEP_SLACK, float(getattr(pt, "J_rel_err", 0.0))) * abs(float(pt.J))
 
 
 # iterations with neither a measurable change of J nor of ||grad J|| before "stalled"
@@ -52,10 +47,14 @@ class Termination:
         self.rel_noise = rel_noise
         self.stuck, self.last_J, self.last_gn = 0, np.inf, np.inf
 
+    def noise(self, pt) -> float:
+        """Changes of ``J`` below this are rounding at ``pt`` (absolute)."""
+        return max(self.rel_noise, float(getattr(pt, "J_rel_err", 0.0))) * abs(float(pt.J))
+
     def verdict(self, pt, gn: float, r: float, k: int, elapsed: float
                 ) -> tuple[Status, str] | None:
         """``(status, message)`` if the loop ends at this iterate, else ``None``."""
-        noise = max(self.rel_noise, float(getattr(pt, "J_rel_err", 0.0))) * abs(float(pt.J))
+        noise = self.noise(pt)
         if abs(self.last_J - pt.J) <= noise and gn >= 0.99 * self.last_gn:
             self.stuck += 1
         else:
@@ -203,6 +202,21 @@ class DescentOutcome:
     history: list = field(default_factory=list)
 
 
+def start(model: CostModel, theta0: np.ndarray, history: list | None
+          ) -> tuple[np.ndarray, CostPoint, list, DescentOutcome | None]:
+    """The opening of every descent loop: ``(theta, point, history, refusal)``, where
+    ``refusal`` is the ``not_stabilizing`` outcome of a start gain that does not stabilise
+    (else ``None``)."""
+    hist = [] if history is None else history
+    theta = np.asarray(theta0, dtype=float).copy()
+    pt = model.point_theta(theta)
+    if pt.stable:
+        return theta, pt, hist, None
+    return theta, pt, hist, DescentOutcome(
+        theta, pt, Status.NOT_STABILIZING,
+        f"the start gain does not stabilise (abscissa {pt.abscissa:.3g})", 0, hist)
+
+
 def descent(
     model: CostModel,
     theta0: np.ndarray,
@@ -246,13 +260,9 @@ def descent(
         return runner(model, theta0, tol=tol, maxiter=maxiter, time_limit=time_limit,
                       t_start=t_start, stage=stage, history=history)
     t0 = clock() if t_start is None else t_start
-    hist = [] if history is None else history
-    theta = np.asarray(theta0, dtype=float).copy()
-    pt = model.point_theta(theta)
-    if not pt.stable:
-        return DescentOutcome(theta, pt, Status.NOT_STABILIZING,
-                              f"the start gain does not stabilise (abscissa {pt.abscissa:.3g})",
-                              0, hist)
+    theta, pt, hist, refused = start(model, theta0, history)
+    if refused is not None:
+        return refused
     k = 0
     step_t, step_norm, info = np.nan, np.nan, Direction(np.zeros(0))
     term = Termination(tol=tol, maxiter=maxiter, time_limit=time_limit,
@@ -260,7 +270,7 @@ def descent(
     while True:
         g = model.grad(pt)
         gn = float(np.linalg.norm(g))
-        noise = _noise(pt)
+        noise = term.noise(pt)
         r = stationarity(model, pt, g)
         hist.append({"stage": stage, "iter": k, "J": pt.J, "grad_norm": gn,
                      "stationarity": r, "step": step_t,
@@ -305,7 +315,8 @@ def descent(
                 # the rounding slack only for the full step: near the optimum the Newton
                 # step is right even when J cannot resolve its decrease; a shortened step
                 # must decrease J for real, or the loop would creep on rounding noise
-                slack = noise if t == 1.0 else 0.0
+                # (within the rounding of both values: the trial's J may be the less accurate)
+                slack = noise + term.noise(new) if t == 1.0 and new.stable else 0.0
                 # a J that is rounding, not a value, is never a decrease (the accuracy
                 # test is the dearest check, so it comes last)
                 if new.stable and new.J <= pt.J + c1 * t * slope + slack and new.trusted:

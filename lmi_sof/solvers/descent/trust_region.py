@@ -34,7 +34,7 @@ import numpy as np
 
 from ...result import Status
 from ..frame import clock as cpu_clock
-from .loop import DescentOutcome, Metric, Termination, decrement, metric
+from .loop import DescentOutcome, Metric, Termination, decrement, metric, start
 
 __all__ = ["Subproblem", "SubproblemStep", "solve_subproblem", "trust_region_descent"]
 
@@ -232,13 +232,9 @@ def trust_region_descent(model, theta0: np.ndarray, *, tol: float = 1e-8, maxite
     """
     clock = cpu_clock if clock is None else clock
     t0 = clock() if t_start is None else t_start
-    hist = [] if history is None else history
-    theta = np.asarray(theta0, dtype=float).copy()
-    pt = model.point_theta(theta)
-    if not pt.stable:
-        return DescentOutcome(theta, pt, Status.NOT_STABILIZING,
-                              f"the start gain does not stabilise (abscissa {pt.abscissa:.3g})",
-                              0, hist)
+    theta, pt, hist, refused = start(model, theta0, history)
+    if refused is not None:
+        return refused
     k = 0
     radius = None
     term = Termination(tol=tol, maxiter=maxiter, time_limit=time_limit, rel_noise=_J_NOISE)
@@ -246,7 +242,7 @@ def trust_region_descent(model, theta0: np.ndarray, *, tol: float = 1e-8, maxite
     while True:
         g = model.grad(pt)
         gn = float(np.linalg.norm(g))
-        noise = max(_J_NOISE, float(getattr(pt, "J_rel_err", 0.0))) * abs(float(pt.J))
+        noise = term.noise(pt)
         met = metric(model, pt)
         J = float(pt.J)
         if met is None:  # no curvature along any free direction
@@ -279,10 +275,16 @@ def trust_region_descent(model, theta0: np.ndarray, *, tol: float = 1e-8, maxite
                 radius = SHRINK * step.norm
                 continue
             ared = J - float(new.J)
-            if step.pred <= noise:
-                # below the resolution of J: the model's step is taken unless J rose for real
-                if ared >= -noise:
+            # both values carry rounding: their difference resolves only changes above the
+            # sum (the aircraft at its optimum: J to 2e-11 relative at either point; with one
+            # point's noise the Newton step at r = 7e-7 was refused and the region collapsed)
+            both = noise + term.noise(new)
+            if step.pred <= both:
+                # below the resolution of J: the model's step is taken unless J rose for real,
+                # and the region keeps its size (J cannot say the model is wrong there)
+                if ared >= -both:
                     accepted = (trial, new, step)
+                    radius = max(radius, 2.0 * step.norm)
                     break
                 radius = 0.25 * step.norm
                 continue

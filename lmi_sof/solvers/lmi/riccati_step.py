@@ -322,12 +322,9 @@ class RiccatiConvexStep:
             # ill-conditioned): nearby matrices do too, skip the eigen attempt a while
             self._auto_skip -= 1
             return closed_loop_factorization(M, path="schur")
-        fac = closed_loop_factorization(M, path=path)
-        if fac.kind != "schur" and fac.V is None:
-            # the modal form of a matrix with an eigenvalue at or right of the axis keeps
-            # only the spectrum; the step's solves still need one (the CRM's Ã at its
-            # rounding-level axis modes: the Schur form solves them as before)
-            fac = closed_loop_factorization(M, path="schur")
+        # the step solves even at rounding-level axis modes (the CRM's Ã), where a modal
+        # form would keep only the spectrum
+        fac = closed_loop_factorization(M, path=path, solves=True)
         if path == "auto":
             self._auto_kind = fac.kind
             self._auto_skip = AUTO_SKIP if fac.kind == "schur" else 0

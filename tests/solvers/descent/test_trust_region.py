@@ -12,8 +12,8 @@ import lmi_sof
 from comparisons.starts import make_start
 from lmi_sof.cost import CostModel
 from lmi_sof.solvers.descent.directions import newton_direction
-from lmi_sof.solvers.descent.loop import Metric, descent
-from lmi_sof.solvers.descent.trust_region import solve_subproblem
+from lmi_sof.solvers.descent.loop import Direction, Metric, descent
+from lmi_sof.solvers.descent.trust_region import solve_subproblem, trust_region_descent
 
 
 def _model(H, g, p):
@@ -165,3 +165,75 @@ def test_an_untrusted_trial_is_never_accepted_as_a_decrease():
                   tol=1e-8, history=hist)
     assert fakes and out.status == "converged"
     assert all(h["J"] > 13.3 for h in hist)  # the fake J = 0 never became an iterate
+
+
+@pytest.mark.parametrize("start", [1, 2, 3])
+def test_newton_converges_where_J_changes_only_by_rounding(start):
+    # the regional aircraft near its optimum: J is known to ~2e-11 relative at every point,
+    # so the Newton step at r = 7e-7 predicts a decrease J cannot resolve. Compared with
+    # one point's rounding only, the step was refused and the region collapsed to 1e-9
+    # (common start 3: stalled after 20 iterations); with both points' rounding it converges
+    prob = lmi_sof.models.aircraft().sof_problem()
+    G0 = make_start(prob, "aircraft", start, 0).G0
+    res = lmi_sof.solve(prob, "newton", G0=G0)
+    assert res.status == "converged", res.message
+    main = res.history[res.history.phase == "main"]
+    assert main.stationarity.iloc[-1] <= 1e-8
+
+
+class _RoundedQuadratic:
+    """``J = 1 + |θ|^2 / 2`` known to ``1e-11`` relative at the start and ``trial_err`` at
+    every other point, whose values are ``bias`` high; the first ``spikes`` trial values
+    come out ``1e-9`` too high (a rise J resolves: the region shrinks each time)."""
+
+    def __init__(self, spikes=0, bias=0.0, trial_err=1e-11):
+        self.spikes, self.bias, self.trial_err = spikes, bias, trial_err
+        self.nlyap = self.nfev = 0
+
+    def point_theta(self, theta):
+        self.nfev += 1
+        J, err = 1.0 + 0.5 * float(theta @ theta), 1e-11
+        if self.nfev > 1:
+            J, err = J + self.bias, self.trial_err
+            if self.spikes > 0:
+                self.spikes -= 1
+                J += 1e-9
+        return dataclasses.make_dataclass("Pt", ["J", "theta", "stable", "trusted", "J_rel_err",
+                                                 "abscissa"])(J, theta, True, True, err, -1.0)
+
+    def grad(self, pt):
+        return np.asarray(pt.theta, dtype=float)
+
+    def hess(self, pt):
+        return np.eye(pt.theta.size)
+
+    gauss_newton_part = hess
+
+
+def test_a_change_within_either_points_rounding_is_not_a_rise():
+    # the trial's J is known to 1e-10 and comes out 5e-11 high: compared with the start's
+    # rounding only (1e-11) that is a rise, every trial is refused and the loop stalls at
+    # the first iteration; within the sum of both points' rounding it is no change
+    model = _RoundedQuadratic(bias=5e-11, trial_err=1e-10)
+    out = trust_region_descent(model, np.array([2e-6, 0.0]), tol=1e-8, maxiter=40)
+    assert out.status == "converged", out.message
+    assert out.nit >= 1
+
+
+def test_the_line_searchs_full_step_is_judged_within_both_points_rounding():
+    # the same for the line search's full Newton step (H = I: the step is -g)
+    model = _RoundedQuadratic(bias=5e-11, trial_err=1e-10)
+    out = descent(model, np.array([2e-6, 0.0]), lambda pt, g: Direction(-g), tol=1e-8,
+                  maxiter=40)
+    assert out.status == "converged", out.message
+    assert out.nit >= 1
+
+
+def test_unresolved_steps_regrow_the_region():
+    # from 2e-6 the Newton step predicts a decrease of 2e-12 J, below J's rounding: the
+    # steps are taken on the model's word. Three refused trials shrink the region 64-fold;
+    # a region that did not grow again after such accepted steps would need 64 iterations
+    # to cover the distance (the aircraft: a radius stuck at 1e-9, stalled)
+    model = _RoundedQuadratic(spikes=3)
+    out = trust_region_descent(model, np.array([2e-6, 0.0]), tol=1e-8, maxiter=40)
+    assert out.status == "converged", out.message
