@@ -157,7 +157,7 @@ def test_main_offers_no_preset_it_refuses(capsys):
         main(["main", "--help"])
     text = capsys.readouterr().out
     assert "--preset" not in text and "'sweep'" not in text
-    assert "(default: 120)" in text  # the main preset's own budget, stated
+    assert "(default: 75)" in text  # the main preset's own budget, stated
     code, err = _error(capsys, ["main", "--preset", "sweep"])
     assert code == 2 and "main runs the 'main' preset and takes no --preset" in err
     assert "'python -m comparisons run --preset NAME'" in err and "heavy" in err
