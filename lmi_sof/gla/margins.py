@@ -589,8 +589,11 @@ class ModeShift:
 def moved_modes(A_open: np.ndarray, A_closed: np.ndarray, *, rtol: float = 1e-5) -> ModeShift:
     """The modes the gain moves: closed-loop eigenvalues matched to open-loop ones.
 
-    The eigenvalues are paired by a minimum-total-distance assignment; a pair closer than
-    ``rtol |λ_open|`` (relative: no absolute threshold on a frequency) is a fixed mode.
+    The eigenvalues are paired by a minimum-total-distance assignment (a moved mode's
+    open-loop origin); a closed-loop eigenvalue within ``rtol |λ_open|`` of its partner, or of
+    any open-loop eigenvalue (relative: no absolute threshold on a frequency), is a fixed
+    mode: a dynamic compensator's estimator keeps a copy of every plant mode it can neither
+    see nor drive, which the one-to-one pairing would match to a compensator state.
     """
     lo = np.linalg.eigvals(A_open)
     lc = np.linalg.eigvals(A_closed)
@@ -599,7 +602,10 @@ def moved_modes(A_open: np.ndarray, A_closed: np.ndarray, *, rtol: float = 1e-5)
     cost = np.abs(lc[:, None] - lo[None, :])
     r, c = linear_sum_assignment(cost)
     d = cost[r, c]
-    moved = d > rtol * np.maximum(np.abs(lo[c]), np.finfo(float).tiny)
+    tiny = np.finfo(float).tiny
+    nearest = np.argmin(cost[r], axis=1)
+    moved = ((d > rtol * np.maximum(np.abs(lo[c]), tiny))
+             & (cost[r, nearest] > rtol * np.maximum(np.abs(lo[nearest]), tiny)))
     lm, lom = lc[r][moved], lo[c][moved]
     osc = np.abs(lm.imag) > 0
     if osc.any():

@@ -207,14 +207,15 @@ def test_gla_rows_take_the_margins_of_k_p_and_the_moved_modes_damping(monkeypatc
         pm = min(np.abs((np.asarray(pms) + 180.0) % 360.0 - 180.0), default=np.inf)
         assert row["PM_min_deg"] == pytest.approx(pm, rel=1e-6), row["design"]
         lam = np.linalg.eigvals(control.feedback(plant, K).A)     # u = -K y
-        # one copy of the in-plane pair, the plant's (exactly); the full-order LQG has its own,
-        # a compensator state that compensated_system starts at -1: a moved mode
+        # every copy of the in-plane pair: the plant's (exactly), and in the full-order LQG
+        # its estimator's, which the one-to-one pairing matched to a compensator state
+        # (compensated_system starts those at -1) and called moved
         for mu in fixed:
             i = np.argmin(np.abs(lam - mu))
             assert abs(lam[i] - mu) <= 1e-9 * abs(mu)
-            lam = np.delete(lam, i)
+            lam = lam[np.abs(lam - mu) > 1e-5 * abs(mu)]
         osc = lam[lam.imag != 0]
         zeta = float(np.min(-osc.real / np.abs(osc)))
         assert row["moved_min_damping"] == pytest.approx(zeta, rel=1e-6), row["design"]
     # the designs move the wing mode: the in-plane damping would be no check at all
-    assert min(r["moved_min_damping"] for r in rows[:2]) > 2 * ZETA_IN
+    assert min(r["moved_min_damping"] for r in rows) > 2 * ZETA_IN
