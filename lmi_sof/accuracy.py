@@ -252,9 +252,10 @@ def assess(pt, work, *, rtol: float = TRUST_RTOL) -> PointAccuracy:
     # the rounding of A - B G C (large where |B G C| >> |A_cl|: COMPleib AC18, AC10)
     Gl = G.astype(_LD)
     Al = work.A.astype(_LD) - (work.B.astype(_LD) @ Gl) @ work.C.astype(_LD)
-    d_form = float(np.linalg.norm((Acl - Al).astype(float)))
+    dA = (Acl - Al).astype(float)
+    d_form = float(np.linalg.norm(dA))
     E_fact = UNIT_ROUNDOFF * float(np.linalg.norm(Acl))   # backward error of Schur / eig
-    if _unresolved_point(lyap, E_fact + d_form):
+    if _unresolved_point(lyap, Acl, dA):
         # an eigenvalue within its own perturbation bound of the axis: whether the loop is
         # stable is not known, let alone its cost (COMPleib AC2 at abscissa -2e-17: the
         # computed J is 1.3e-6 off while every other estimate says 1e-11; NN11 at gains of
@@ -337,12 +338,24 @@ def _gramians_error(pt, Acl, F1, F3, J: float, n: int, *, amplification: float =
     return max(4.0 * abs(J - J_S), rnd), ps
 
 
-def _unresolved_point(lyap, E: float) -> bool:
+def _unresolved_point(lyap, A: np.ndarray, dA: np.ndarray) -> bool:
     """:func:`_unresolved` for either factorisation of a cost point.
 
-    The eigen path has the eigenvectors: ``κ_a = ||v_a|| ||w_a||`` (``W = V^-1``) for free;
-    the Schur path takes the complex Schur form only when some eigenvalue is in the zone.
+    ``A``: the factorised closed loop, ``dA``: the rounding of forming it. The backward
+    error ``E = u ||A|| + ||dA||`` is taken in the coordinates the factorisation was
+    computed in: a modal form of the diagonally balanced ``diag(1/d) A diag(d)`` has its
+    eigenvalues' condition numbers there, and its error there (the regional aircraft's GLA
+    model: ``||A|| = 2e11`` in its own coordinates, where ``u ||A||`` put a double real root at
+    ``-44`` within its ``κ E`` of the axis at every other trial step). The eigen path has the
+    eigenvectors: ``κ_a = ||v_a|| ||w_a||`` (``W = V^-1``) for free; the Schur path takes the
+    complex Schur form only when some eigenvalue is in the zone. Where the first-order test
+    says unresolved, :func:`robustly_stable` may still prove stability.
     """
+    d = getattr(lyap, "scale", None)
+    if d is not None:
+        R = d[None, :] / d[:, None]      # (diag(1/d) M diag(d))_ij = M_ij d_j / d_i
+        A, dA = A * R, dA * R
+    E = UNIT_ROUNDOFF * float(np.linalg.norm(A)) + float(np.linalg.norm(dA))
     if lyap.abscissa >= -_UNRESOLVED * E:
         return True
     if lyap.kind == "eigen":
@@ -351,15 +364,54 @@ def _unresolved_point(lyap, E: float) -> bool:
         near = lam.real >= -zone
         if not np.any(near):
             return False
-        kap = np.linalg.norm(lyap.V[:, near], axis=0) * np.linalg.norm(lyap.W[near], axis=1)
-        return bool(np.any(lam[near].real + kap * E >= 0.0))
-    if lyap.kind == "block":
+        V, W = lyap.V[:, near], lyap.W[near]
+        if d is not None:
+            V, W = V / d[:, None], W * d[None, :]
+        kap = np.linalg.norm(V, axis=0) * np.linalg.norm(W, axis=1)
+        unresolved = bool(np.any(lam[near].real + kap * E >= 0.0))
+    elif lyap.kind == "block":
         # the cluster block's coordinates are Schur vectors, not eigenvectors: the condition
         # numbers come from the real Schur form the block was built from
         unresolved, _ = _unresolved(_SchurView(lyap.schur_form[0], lyap), E)
-        return unresolved
-    unresolved, _ = _unresolved(lyap, E)
-    return unresolved
+    else:
+        unresolved, _ = _unresolved(lyap, E)
+    return unresolved and not robustly_stable(lyap, E)
+
+
+#: :func:`robustly_stable` asks ``2 E ||X||_F`` below this (not 1: the residual of the
+#: computed ``X``, ``~u ||A|| ||X||``, and the rounding of ``E`` itself)
+_ROBUST_FRACTION = 0.25
+
+
+def robustly_stable(lyap, E: float) -> bool:
+    """Whether every matrix within ``E`` (2-norm) of the factorised ``A`` is Hurwitz (in the
+    balanced coordinates of a modal form with a ``scale``).
+
+    ``X`` solves ``A'X + XA + I = 0``; for ``||Δ|| <= E``,
+    ``(A + Δ)'X + X(A + Δ) ⪯ (2 E ||X|| - 1) I``, so a positive definite ``X`` (a Cholesky
+    factorisation) with ``2 E ||X||_F <= 1/4`` proves it (Lyapunov). This is what the
+    first-order test ``Re λ + κ(λ) E < 0`` cannot say about a nearly defective cluster,
+    whose eigenvalue condition numbers are huge while the cluster moves by ``~E^(1/k)``:
+    the repeated aerodynamic lag roots of the regional aircraft's GLA model at ``-0.13``
+    with ``κ E`` above it, which made every other trial step "unresolved" and stalled
+    Newton at ``r = 0.8``.
+    """
+    if not (np.isfinite(E) and getattr(lyap, "is_stable", False)):
+        return False
+    n = lyap.lam.size if hasattr(lyap, "lam") else lyap.T.shape[0]
+    d = getattr(lyap, "scale", None)
+    try:
+        if d is None:
+            X = lyap.solve_observability(np.eye(n))
+        else:  # in the balanced coordinates of E: X_b = D X D, A'X + XA + D^-2 = 0
+            X = lyap.solve_observability(np.diag(1.0 / d**2))
+            X = d[:, None] * X * d[None, :]
+        if not np.all(np.isfinite(X)):
+            return False
+        np.linalg.cholesky(X)
+    except (np.linalg.LinAlgError, ValueError):
+        return False
+    return bool(2.0 * E * float(np.linalg.norm(X)) <= _ROBUST_FRACTION)
 
 
 class _SchurView:
@@ -661,7 +713,7 @@ def _evaluate(problem, G, *, rtol, max_steps, balance: bool) -> CostEvaluation:
     E = UNIT_ROUNDOFF * float(np.linalg.norm(A64)) + float(
         np.linalg.norm((A64 - Acl).astype(float)))
     unresolved, near = _unresolved(lyap, E)
-    if unresolved:
+    if unresolved and not robustly_stable(lyap, E):
         # an eigenvalue is within its own perturbation bound of the axis: stability itself
         # is not resolved, let alone the cost
         return CostEvaluation(np.nan, np.inf, np.inf, False, True, 0, False, [], balanced)

@@ -189,8 +189,13 @@ def test_an_untrusted_decrease_is_never_accepted(monkeypatch, method):
     assert np.nanmin(res.history["J"].to_numpy(float)) >= floor
 
 
-def test_result_states_the_accuracy_of_its_J(boundary_points):
+def test_result_states_the_accuracy_of_its_J(boundary_points, monkeypatch):
     prob, gains, _ = boundary_points
+    # a private method table: the fake below must not outlive the test (the frame tests
+    # run every registered method)
+    registry = importlib.import_module("lmi_sof.solvers.registry")
+    registry.discover_plugins()
+    monkeypatch.setattr(registry, "METHODS", dict(registry.METHODS))
     res = lmi_sof.solve(lmi_sof.models.helicopter("lq"), "newton")
     assert res.success and 0 <= res.J_rel_err <= 1e-12
     assert res.info["J_accuracy"]["trusted"]
@@ -210,3 +215,51 @@ def test_result_states_the_accuracy_of_its_J(boundary_points):
         assert out.status == "uncertified" and not out.success
         assert "J not reproducible" in out.message
         assert not out.J_rel_err <= accuracy.TRUST_RTOL
+
+
+@pytest.mark.parametrize("method", ["bfgs", "trust-exact"])
+def test_an_untrusted_end_is_not_stationary_to_the_precision_of_J(monkeypatch, method):
+    # where no J is a value (here: every J at or above the start's), scipy stops at once; an
+    # end whose J has no precision (J_rel_err = inf) must not be called converged "to the
+    # precision of J" (the GLA study's BFGS and trust-exact did so at G = 0, r = 4)
+    prob = lmi_sof.models.helicopter("lq")
+    G0 = np.array([[0.5], [-2.0]])
+    _limited_trust(monkeypatch, np.inf)
+    res = lmi_sof.solve(prob, method, G0=G0)
+    assert res.status != "converged", res.message
+
+
+def test_jordan_cluster_is_robustly_stable_where_its_first_order_test_fails():
+    # a cascade of identical first-order filters is a Jordan block: its eigenvalue's
+    # condition number is huge (the first-order test Re λ + κ E < 0 fails), yet every matrix
+    # within E of it is stable (the perturbed roots move by ~E^(1/k)): the Lyapunov test
+    # proves it; a loop really within E of the axis is refused
+    k, a = 2, 0.05
+    J = -a * np.eye(k) + np.diag(np.ones(k - 1), 1)
+    lyap = lmi_sof.lyapunov.SchurLyapunov(J)
+    E = 1e-9
+    first_order, _ = accuracy._unresolved(lyap, E)
+    assert first_order
+    assert accuracy.robustly_stable(lyap, E)
+    assert not accuracy._unresolved_point(lyap, J, np.zeros_like(J))
+    near = np.array([[-1e-10, 1.0], [0.0, -1.0]])
+    assert not accuracy.robustly_stable(lmi_sof.lyapunov.SchurLyapunov(near), 1e-9)
+
+
+def test_stability_is_judged_in_the_coordinates_of_the_factorisation(monkeypatch):
+    # a badly scaled loop (||A|| = 4e10 from a diagonal similarity spanning 2^+-30) with a
+    # nearly double root at -1e-3: in balanced coordinates, where its modal form was
+    # computed, the backward error is ~u and the root resolved; u ||A|| of its own
+    # coordinates with the condition numbers of the balanced form called it unresolved
+    monkeypatch.setattr(accuracy, "robustly_stable", lambda *a, **k: False)  # first order only
+    n = 40
+    Jm = np.diag(-np.arange(1.0, n + 1))
+    Jm[:2, :2] = [[-1e-3, 1.0], [0.0, -1.0001e-3]]
+    rng = np.random.default_rng(0)
+    Jm[2:, 2:] += np.triu(0.1 * rng.standard_normal((n - 2, n - 2)), 1)
+    d = 2.0 ** np.round(rng.uniform(-20, 20, n))
+    d[0], d[1] = 2.0**30, 1.0
+    A = d[:, None] * Jm / d[None, :]
+    lyap = lmi_sof.lyapunov.closed_loop_factorization(A)
+    assert lyap.scale is not None
+    assert not accuracy._unresolved_point(lyap, A, np.zeros_like(A))

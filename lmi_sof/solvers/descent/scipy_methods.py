@@ -96,7 +96,9 @@ def _run_scipy(problem, G0, *, frame: RunFrame, scipy_method: str, tol: float, m
         if state["status"] == Status.MAX_ITERATIONS and res.nit < maxiter:
             state.update(status=Status.STALLED, message=f"scipy stopped: {res.message}")
             pt_end = model.point_theta(theta)
-            if pt_end.stable:
+            # only a J that is a value has a precision (an untrusted one, J_rel_err = inf,
+            # would make any r "converged": the GLA study's BFGS at G = 0, r = 4)
+            if pt_end.stable and pt_end.trusted:
                 r_end = stationarity(model, pt_end)
                 resolution = PRECISION_FACTOR * max(float(pt_end.J_rel_err),
                                                     np.finfo(float).eps)

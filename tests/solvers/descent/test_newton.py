@@ -9,6 +9,7 @@ from sof_fixtures import random_plant_problem
 import lmi_sof
 from lmi_sof.bounds import lqr_solution
 from lmi_sof.errors import ShapeError, UnknownMethodError
+from lmi_sof.threads import blas_threads
 
 J_HE1_LQ = 13.31145053
 J_HE1_H2 = 0.0090942906
@@ -149,3 +150,19 @@ def test_local_trust_region_reaches_lqr_for_state_feedback(seed):
     assert res.success
     np.testing.assert_allclose(res.G, lqr.K, atol=1e-8 * max(1, np.abs(lqr.K).max()))
     assert res.J == pytest.approx(lqr.J, rel=1e-10)
+
+
+def test_newton_converges_on_the_gla_problem_from_zero():
+    # the regional aircraft's GLA model has ||A_cl|| = 2e11 in its own coordinates and a
+    # double real root at -44; with the backward error taken there instead of in the
+    # balanced coordinates of its factorisation, that root was "unresolved" at every other
+    # trial and Newton stalled at r = 0.8, J = 1.838 (the optimum: 1.797)
+    # (one BLAS thread, as the harness runs: the flags depended on the rounding, and with
+    # other BLAS kernels this case may pass without the fix; the lines are guarded by
+    # tests/test_accuracy.py, test_stability_is_judged_in_the_coordinates_of_the_
+    # factorisation and test_jordan_cluster_is_robustly_stable_...)
+    prob = lmi_sof.models.aircraft().gla_problem(rho=0.3)
+    with blas_threads(1):
+        res = lmi_sof.solve(prob, "newton", G0=np.zeros((prob.m, prob.p)))
+    assert res.status == "converged", res.message
+    assert res.J < 1.8
