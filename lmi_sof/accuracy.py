@@ -22,21 +22,25 @@ formed with the true ``A_cl``. The sum ``tr(P~ W3) + tr(R S~)`` is the Lagrangia
 :func:`assess` (every point the descent methods accept) therefore estimates the
 absolute error of the ``J`` of a :class:`~lmi_sof.cost.CostPoint` as
 
-* ``n <= LD_MAX_N`` (either factorisation path): ``2 |tr(R S~)|`` with ``R`` formed in
+* first, at every ``n`` and on either factorisation path, that same ``2 |tr(R S~)|`` with
+  ``R`` formed at BLAS speed in double from the extended-precision loop, plus the
+  residual's own rounding in double and ``|J - tr(P~ W3)|``; it decides where it is 100
+  times below the tolerance (far from the boundary: almost every point);
+* otherwise, ``n <= LD_MAX_N``: ``2 |tr(R S~)|`` with ``R`` formed in
   ``numpy.longdouble`` from the loop, ``F1`` and ``F3`` formed in extended precision
   (one extended-precision product ``A_cl S~``: 0.1 Schur forms at ``n = 115``; the
   factor 2 for the second-order remainder), plus ``|tr(P~ W3)_double - tr(P~ W3)_ld|``,
   the rounding of the summands of ``tr(P W3)``, which cancel near the boundary;
-* larger ``n``, Schur path: ``max(4 |tr(P~W3) - tr(S~W1)|, u tr(2|A_cl'||P~||S~|))``,
+* otherwise, larger ``n``, Schur path: ``max(4 |tr(P~W3) - tr(S~W1)|, u tr(2|A_cl'||P~||S~|))``,
   the disagreement of the two Gramian formulas (the same ``tr(R S~)`` computed in
   double: it tracked the true error within a factor 3 on HE3 and NN16) or the rounding
   floor of that double-precision residual, whichever is larger;
-* larger ``n``, eigen path: a first-order bound on the rounding of the eigen-coordinate
+* otherwise, larger ``n``, eigen path: a first-order bound on the rounding of the eigen-coordinate
   terms of ``J`` (the ``F1 V``, ``W F3`` products and the eigenvalues ``λ_a + conj(λ_b)``
   each perturbed at their own condition number) -- there the two Gramian formulas are
   the same sum and cannot be compared;
 
-and for larger ``n`` also the first-order effect ``2 ||dA|| ||P S||_2`` of the rounding
+and for the last two also the first-order effect ``2 ||dA|| ||P S||_2`` of the rounding
 ``dA`` of the closed-loop matrix. A point whose spectral abscissa is within ten times
 the backward error of ``A_cl`` is not known to be stable and never trusted. A value is
 **trusted** when its error is at most ``TRUST_RTOL J`` plus the resolution ``u J_data``
@@ -63,7 +67,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import eig, matrix_balance, rsf2csf, solve_triangular
 
-from .lyapunov import SchurLyapunov
+from .lyapunov import SchurLyapunov, symmetric_part
 
 __all__ = ["TRUST_RTOL", "LD_MAX_N", "UNIT_ROUNDOFF", "PointAccuracy", "CostEvaluation",
            "assess", "evaluate", "EXTENDED_PRECISION"]
@@ -185,27 +189,43 @@ def _product_rounding(A, P, S, u: float = _U_LD) -> float:
     return _SIGMAS * u * float(np.sqrt(np.sum(var)))
 
 
-def _double_residual_error(P, S, Acl, dA, F1, F3) -> float:
+def _double_rounding(X, Y, Z, *terms) -> float:
+    """Rounding of a double-precision residual estimate ``2 tr((X Y) Z) + sum(terms)``.
+
+    The product ``X Y`` (as :func:`_product_rounding` with the unit roundoff of double) and
+    the sum of the elementwise ``terms`` (each summand of a trace, its own rounding
+    ``u |t|``, independent); shared by :func:`assess` and :func:`evaluate`'s double step.
+    """
+    u = UNIT_ROUNDOFF
+    sq = sum(float(np.sum(np.asarray(t, dtype=float) ** 2)) for t in terms)
+    return 2.0 * _product_rounding(X, Y, Z, u) + _SIGMAS * u * float(np.sqrt(sq))
+
+
+def _double_residual_error(J: float, P, S, Acl, dA, F1, F3) -> float:
     """The residual estimate of the extended-precision test, computed in double precision.
 
     ``J - tr(P W3) = tr(R S)`` to first order with ``R = A_cl'P + P A_cl + W1``; in double
     the residual's own rounding, ``~u |A_cl||P||S|`` (statistically, as in
     :func:`_product_rounding`), and that of forming ``W1``, ``W3`` and ``tr(P W3)`` are
-    added. Where this is far below the tolerance it decides, at BLAS speed (the extended
-    products cost about 3 Schur forms at n = 100: most of a Newton iteration).
+    added, and so is ``|J - tr(P W3)|``: on the eigen path ``J`` is summed in modal
+    coordinates, ``P`` formed from them. Where this is far below the tolerance it decides,
+    at BLAS speed, at every ``n`` and on either path (the extended products cost about 3
+    Schur forms at n = 100; above ``LD_MAX_N`` the double-precision alternatives carry
+    ``κ(V)``, 4.7e3 on the CRM's GLA loop, and leave half its trial points untrusted).
     ``dA``: the rounding of forming ``A_cl`` (extended minus double), in double.
     """
-    u = UNIT_ROUNDOFF
     W1, W3 = F1.T @ F1, F3 @ F3.T
-    AS = Acl @ S + dA @ S
-    corr = 2.0 * float(np.sum(P * AS.T)) + float(np.sum(W1 * S))
-    aF1, aF3 = np.abs(F1), np.abs(F3)
-    rnd = (2.0 * _product_rounding(Acl.T, P, S, u)
-           + _SIGMAS * u * float(np.sqrt(np.sum((2.0 * P * AS.T) ** 2)))
-           + _SIGMAS * u * float(np.sqrt(np.sum(((aF1.T @ aF1) * S) ** 2)))
-           + _SIGMAS * u * float(np.sqrt(np.sum(((aF3 @ aF3.T) * P) ** 2)))
-           + _SIGMAS * u * float(np.sqrt(np.sum((P * W3) ** 2))))
-    return 2.0 * abs(corr) + rnd
+    # tr(P A S) = tr(A (S P)): one product serves the loop and its rounding dA
+    SPt = (S @ P).T
+    tA = Acl * SPt
+    corr = 2.0 * (float(np.sum(tA)) + float(np.sum(dA * SPt))) + float(np.sum(W1 * S))
+    J_P = float(np.sum(P * W3))
+    # the summands of W1 = F1'F1 are bounded by the column norms, (|F1|'|F1|)_ij <= c_i c_j
+    # (Cauchy-Schwarz; no second n^2 q product), and those of W3 by the row norms of F3
+    c1, c3 = np.sqrt(np.sum(F1 * F1, axis=0)), np.sqrt(np.sum(F3 * F3, axis=1))
+    rnd = _double_rounding(S, P, Acl, 2.0 * tA, np.outer(c1, c1) * S, np.outer(c3, c3) * P,
+                           P * W3)
+    return abs(J - J_P) + 2.0 * abs(corr) + rnd
 
 
 def _zero_floor(work, G, radius: float) -> float:
@@ -262,8 +282,8 @@ def assess(pt, work, *, rtol: float = TRUST_RTOL) -> PointAccuracy:
         # 1e9: a mode at -8.7 with a condition number of 1e6 against a backward error 1e-5)
         return PointAccuracy(np.inf, 0.0, np.inf, False, "unresolved abscissa")
     fast = None
-    if n <= LD_MAX_N and EXTENDED_PRECISION:
-        fast = _double_residual_error(pt.P, pt.S, Acl, (Al - Acl).astype(float), F1, F3)
+    if EXTENDED_PRECISION:
+        fast = _double_residual_error(J, pt.P, pt.S, Acl, -dA, F1, F3)
         if not fast <= _FAST_FRACTION * rtol * abs(J):
             fast = None
     if fast is not None:
@@ -481,6 +501,9 @@ class CostEvaluation:
     how : str
         ``"refined"`` (extended-precision residuals) or ``"refined (double)"`` (the first
         step's residuals in double decided, far below the tolerance).
+    eigenvalues : ndarray or None
+        The closed-loop eigenvalues from the real Schur form this evaluation computed
+        (``None`` where it computed none).
     """
 
     J: float
@@ -493,6 +516,7 @@ class CostEvaluation:
     history: list = field(default_factory=list)
     balanced: bool = False
     how: str = "refined"
+    eigenvalues: np.ndarray | None = None
 
     def describe(self) -> str:
         """One line for messages."""
@@ -502,10 +526,6 @@ class CostEvaluation:
         return (f"J = {self.J:.12g} with estimated relative error {self.rel_err:.2g} "
                 f"({state}; {self.steps} refinement steps of the Gramians, residuals in "
                 f"{'extended' if EXTENDED_PRECISION else 'double'} precision)")
-
-
-def _sym(X):
-    return 0.5 * (X + X.T)
 
 
 #: Scale range of the closed-loop balancing above which :func:`evaluate` uses it.
@@ -586,7 +606,8 @@ def _data_rounding(mA, dW1, dW3, P, S) -> float:
             + _sum_rounding(dW3 * np.abs(P)))
 
 
-def _double_step(lyap, A64, dA, W1, W3, P, S, data: float) -> tuple[float, float] | None:
+def _double_step(lyap, A64, dA, W1, W3, P, S, *, aW1, aW3, data: float
+                 ) -> tuple[float, float] | None:
     """The first step of :func:`_evaluate`'s refinement with the residuals in double.
 
     ``R_P = (A + dA)'P + P(A + dA) + W1`` and ``R_S`` at BLAS speed (``dA``: the rounding of
@@ -596,20 +617,18 @@ def _double_step(lyap, A64, dA, W1, W3, P, S, data: float) -> tuple[float, float
     extended-precision residuals would not have. Returns ``(J_L, 2 |e| + rounding)``, or
     ``None`` when not finite. Where that error is far below the tolerance it decides (the
     extended products are most of a Newton run's final check at n = 277: 23 Schur forms).
+    ``aW1``, ``aW3``: elementwise bounds of the summands of ``W1``, ``W3`` (their rounding).
     """
-    u = UNIT_ROUNDOFF
     XP = A64.T @ P + dA.T @ P
     XS = A64 @ S + dA @ S
-    RP = _sym(XP + XP.T + W1)
-    RS = _sym(XS + XS.T + W3)
+    RP = symmetric_part(XP + XP.T + W1)
+    RS = symmetric_part(XS + XS.T + W3)
     J_l = float(np.sum(P * W3) + np.sum(RP * S))
     if not np.isfinite(J_l):
         return None
     dS = lyap.solve_controllability(RS)
     e = abs(float(np.sum(RP * dS)))
-    rnd = (2.0 * _product_rounding(A64.T, P, S, u)
-           + _SIGMAS * u * float(np.sqrt(np.sum((W1 * S) ** 2) + np.sum((W3 * P) ** 2)
-                                         + np.sum((RP * S) ** 2))))
+    rnd = _double_rounding(A64.T, P, S, aW1 * S, aW3 * P, RP * S)
     err = 2.0 * e + rnd + data
     return (J_l, err) if np.isfinite(err) else None
 
@@ -683,9 +702,9 @@ def _evaluate(problem, G, *, rtol, max_steps, balance: bool) -> CostEvaluation:
     Acl = L["A"] - BGl @ L["C"]
     F1 = L["C1"] - (L["D12"] @ Gl) @ L["C"]
     F3 = L["B1"] - BGl @ L["D21"]
-    W1, W3 = F1.T @ F1, F3 @ F3.T
     A64 = problem.A - problem.B @ G @ problem.C   # as every double-precision path forms it
-    if not (np.all(np.isfinite(A64)) and np.all(np.isfinite(W1)) and np.all(np.isfinite(W3))):
+    if not (np.all(np.isfinite(A64)) and np.all(np.isfinite(F1.astype(float)))
+            and np.all(np.isfinite(F3.astype(float)))):
         return CostEvaluation(np.inf, 0.0, 0.0, False, False, 0, True)
     # a diagonal power-of-2 balancing of this closed loop (exact, J is invariant): badly
     # scaled aeroelastic models lose digits in their own coordinates (the regional
@@ -703,41 +722,47 @@ def _evaluate(problem, G, *, rtol, max_steps, balance: bool) -> CostEvaluation:
         T, Ti = sc.astype(_LD), (1.0 / sc).astype(_LD)
         Acl = Ti[:, None] * Acl * T[None, :]
         F1, F3 = F1 * T[None, :], Ti[:, None] * F3
-        W1, W3 = F1.T @ F1, F3 @ F3.T
         A64 = (1.0 / sc)[:, None] * A64 * sc[None, :]
         mA = (1.0 / sc)[:, None] * mA * sc[None, :]
         m1, m3 = m1 * sc[None, :], (1.0 / sc)[:, None] * m3
     lyap = SchurLyapunov(A64)
     if not lyap.is_stable:
-        return CostEvaluation(np.inf, 0.0, 0.0, False, False, 0, True, [], balanced)
-    E = UNIT_ROUNDOFF * float(np.linalg.norm(A64)) + float(
-        np.linalg.norm((A64 - Acl).astype(float)))
+        return CostEvaluation(np.inf, 0.0, 0.0, False, False, 0, True, [], balanced,
+                              eigenvalues=lyap.eigenvalues)
+    dA = (Acl - A64).astype(float)       # the rounding of forming A_cl in double
+    E = UNIT_ROUNDOFF * float(np.linalg.norm(A64)) + float(np.linalg.norm(dA))
     unresolved, near = _unresolved(lyap, E)
     if unresolved and not robustly_stable(lyap, E):
         # an eigenvalue is within its own perturbation bound of the axis: stability itself
         # is not resolved, let alone the cost
-        return CostEvaluation(np.nan, np.inf, np.inf, False, True, 0, False, [], balanced)
-    W1d, W3d = W1.astype(float), W3.astype(float)
+        return CostEvaluation(np.nan, np.inf, np.inf, False, True, 0, False, [], balanced,
+                              eigenvalues=lyap.eigenvalues)
+    # the weights in double at BLAS speed (their extended-precision products cost n^2 q
+    # non-BLAS operations: 20 Schur forms at n = 1000 with a full-rank state weight)
+    F1d, F3d = F1.astype(float), F3.astype(float)
+    W1d, W3d = F1d.T @ F1d, F3d @ F3d.T
     P = lyap.solve_observability(W1d)
     S = lyap.solve_controllability(W3d)
     absA = np.abs(A64)
     # the rounding dF1 <= u_ld m1 of F1 moves W1 = F1'F1 by 2|F1|'|dF1| + |dF1|'|dF1|:
     # second order where F1 vanishes (a zero cost, COMPleib AC1); the same for W3
-    aF1, aF3 = np.abs(F1.astype(float)), np.abs(F3.astype(float))
-    dW1 = 2.0 * (aF1.T @ m1) + _U_LD * (m1.T @ m1)
-    dW3 = 2.0 * (aF3 @ m3.T) + _U_LD * (m3 @ m3.T)
+    # (|F1|'m1 >= |F1|'|F1| also bounds the summands of W1d, for its rounding in double)
+    aW1, aW3 = np.abs(F1d).T @ m1, np.abs(F3d) @ m3.T
+    dW1 = 2.0 * aW1 + _U_LD * (m1.T @ m1)
+    dW3 = 2.0 * aW3 + _U_LD * (m3 @ m3.T)
     floor0 = _zero_floor(problem, G, float(lyap.radius))
-    data = _data_rounding(mA, dW1, dW3, P, S)
     # the double step decides only 100x below the tolerance: near the boundary, where the
     # extended refinement must be seen to contract because |e| can understate the error
     # (37x at COMPleib NN16, abscissa -5e-9), that factor still keeps the value inside it
     if EXTENDED_PRECISION:
-        fast = _double_step(lyap, A64, (Acl - A64).astype(float), W1d, W3d, P, S, data)
+        fast = _double_step(lyap, A64, dA, W1d, W3d, P, S, aW1=aW1, aW3=aW3,
+                            data=_data_rounding(mA, dW1, dW3, P, S))
         if fast is not None and fast[1] <= _FAST_FRACTION * rtol * abs(fast[0]):
             J = max(fast[0], 0.0)
             acc = _verdict(J, fast[1], floor0, rtol, "refined (double)")
             return CostEvaluation(J, acc.abs_err, acc.rel_err, acc.trusted, True, 0, True,
-                                  [fast[0]], balanced, acc.how)
+                                  [fast[0]], balanced, acc.how, lyap.eigenvalues)
+    W1, W3 = F1.T @ F1, F3 @ F3.T
     P, S = P.astype(_LD), S.astype(_LD)
     hist: list[float] = []
     errs: list[float] = []
@@ -747,8 +772,8 @@ def _evaluate(problem, G, *, rtol, max_steps, balance: bool) -> CostEvaluation:
     for k in range(max_steps + 1):
         XP = Acl.T @ P
         XS = Acl @ S
-        RP = _sym(XP + XP.T + W1)          # A'P + PA + W1 (P symmetric: PA = (A'P)')
-        RS = _sym(XS + XS.T + W3)
+        RP = symmetric_part(XP + XP.T + W1)          # A'P + PA + W1 (P symmetric: PA = (A'P)')
+        RS = symmetric_part(XS + XS.T + W3)
         J_P = np.sum(P * W3)
         corr = np.sum(RP * S)
         J_l = float(J_P + corr)
@@ -787,10 +812,11 @@ def _evaluate(problem, G, *, rtol, max_steps, balance: bool) -> CostEvaluation:
         if k == max_steps:
             break
         dP = lyap.solve_observability(RP.astype(float)).astype(_LD)
-        P = _sym(P + dP)
-        S = _sym(S + dS)
+        P = symmetric_part(P + dP)
+        S = symmetric_part(S + dS)
     if not hist:
-        return CostEvaluation(np.inf, np.inf, np.inf, False, True, 0, False, hist, balanced)
+        return CostEvaluation(np.inf, np.inf, np.inf, False, True, 0, False, hist, balanced,
+                              eigenvalues=lyap.eigenvalues)
     if converged:
         i = len(hist) - 1
         J, err = max(hist[i], 0.0), errs[i]
@@ -802,4 +828,4 @@ def _evaluate(problem, G, *, rtol, max_steps, balance: bool) -> CostEvaluation:
         J, err = max(hist[0], 0.0), max(2.0 * first_corr, *errs)
     acc = _verdict(J, err, floor0, rtol, "refined")
     return CostEvaluation(J, acc.abs_err, acc.rel_err, acc.trusted, True, len(hist) - 1,
-                          converged, hist, balanced)
+                          converged, hist, balanced, eigenvalues=lyap.eigenvalues)

@@ -110,15 +110,13 @@ class CostPoint:
     @property
     def P(self) -> np.ndarray | None:
         if self._P is None and self.stable:
-            W = self.lyap.W
-            self._P = _sym((W.conj().T @ self._Ye @ W).real)
+            self._P = self.lyap.observability_dense(self._Ye)
         return self._P
 
     @property
     def S(self) -> np.ndarray | None:
         if self._S is None and self.stable:
-            V = self.lyap.V
-            self._S = _sym((V @ self.Ze @ V.conj().T).real)
+            self._S = self.lyap.controllability_dense(self.Ze)
         return self._S
 
     @property
@@ -140,10 +138,6 @@ class CostPoint:
         if self._S is None:
             return (self.lyap.V @ (self.Ze @ self.lyap.right(C).conj().T)).real
         return self._S @ C.T
-
-
-def _sym(X: np.ndarray) -> np.ndarray:
-    return 0.5 * (X + X.T)
 
 
 class _CostSolve:

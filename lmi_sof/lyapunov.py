@@ -37,7 +37,7 @@ from scipy.linalg.lapack import dgeev, dgeev_lwork, dtrsen, dtrsyl
 from scipy.optimize import linear_sum_assignment
 
 __all__ = ["SchurLyapunov", "ModalLyapunov", "closed_loop_factorization",
-           "MODAL_MAX_COND", "MODAL_MIN_N", "CLUSTER_KAPPA", "MODAL_TIGHT"]
+           "MODAL_MAX_COND", "MODAL_MIN_N", "CLUSTER_KAPPA", "MODAL_TIGHT", "symmetric_part"]
 
 # Largest accepted condition number of the modal transformation (2-norm estimate, in the
 # coordinates of the diagonally balanced matrix). A solve in modal coordinates carries a
@@ -180,6 +180,11 @@ class SchurLyapunov:
         return self.abscissa < 0.0
 
     @property
+    def eigenvalues(self) -> np.ndarray:
+        """The eigenvalues of ``A``, from the diagonal blocks of ``T``."""
+        return _block_eigenvalues(self.T)
+
+    @property
     def V(self) -> np.ndarray:
         return self.Z
 
@@ -212,6 +217,22 @@ class SchurLyapunov:
     def from_schur(self, Mt: np.ndarray) -> np.ndarray:
         """``Z Mt Z'``."""
         return self.Z @ Mt @ self.Z.T
+
+    def observability_coords(self, Q: np.ndarray) -> np.ndarray:
+        """``V^H Q V`` (``= Z' Q Z``)."""
+        return self.to_schur(Q)
+
+    def controllability_coords(self, Q: np.ndarray) -> np.ndarray:
+        """``W Q W^H`` (``= Z' Q Z``)."""
+        return self.to_schur(Q)
+
+    def observability_dense(self, Y: np.ndarray) -> np.ndarray:
+        """``W^H Y W`` (``= Z Y Z'``), symmetrised."""
+        return symmetric_part(self.from_schur(Y))
+
+    def controllability_dense(self, Y: np.ndarray) -> np.ndarray:
+        """``V Y V^H`` (``= Z Y Z'``), symmetrised."""
+        return symmetric_part(self.from_schur(Y))
 
     def _trsyl(self, rhs: np.ndarray, trana: str, tranb: str) -> np.ndarray:
         self.nsolve += 1
@@ -644,27 +665,87 @@ class ModalLyapunov:
         return obj
 
     # ------------------------------------------------------ thin products
-    def _cols_T(self, M: np.ndarray) -> np.ndarray:
-        """``M T`` (columns: the cluster block times ``U``, each pair to ``x ± i y``)."""
-        _, _, U, first = self._real
-        c = self.c
+    # T is block diagonal: U on the cluster block, [[1, 1], [i, -i]] on each complex pair
+    # (identity elsewhere); each of T, T^-1, T^H, T^-H as (cluster block, pair block)
+    _PAIR = {"T": np.array([[1.0, 1.0], [1j, -1j]]),
+             "Tinv": 0.5 * np.array([[1.0, -1j], [1.0, 1j]]),
+             "TH": np.array([[1.0, -1j], [1.0, 1j]]),
+             "TinvH": 0.5 * np.array([[1.0, 1.0], [1j, -1j]])}
+
+    def _blocks(self, which: str):
+        U = self._real[2]
+        return (U if which in ("T", "TinvH") else U.conj().T), self._PAIR[which]
+
+    def _rows(self, which: str, M: np.ndarray) -> np.ndarray:
+        """``B M`` for ``B`` one of ``T``, ``T^-1``, ``T^H``, ``T^-H`` (row operations)."""
+        Bc, Bp = self._blocks(which)
+        first, c = self._real[3], self.c
         out = M.astype(complex)
         if c:
-            out[..., :c] = M[..., :c] @ U
-        out[..., first] = M[..., first] + 1j * M[..., first + 1]
-        out[..., first + 1] = M[..., first] - 1j * M[..., first + 1]
+            out[..., :c, :] = Bc @ M[..., :c, :]
+        a, b = M[..., first, :], M[..., first + 1, :]
+        out[..., first, :] = Bp[0, 0] * a + Bp[0, 1] * b
+        out[..., first + 1, :] = Bp[1, 0] * a + Bp[1, 1] * b
         return out
+
+    def _cols(self, which: str, M: np.ndarray) -> np.ndarray:
+        """``M B`` for ``B`` one of ``T``, ``T^-1``, ``T^H``, ``T^-H`` (column operations)."""
+        Bc, Bp = self._blocks(which)
+        first, c = self._real[3], self.c
+        out = M.astype(complex)
+        if c:
+            out[..., :c] = M[..., :c] @ Bc
+        a, b = M[..., first], M[..., first + 1]
+        out[..., first] = a * Bp[0, 0] + b * Bp[1, 0]
+        out[..., first + 1] = a * Bp[0, 1] + b * Bp[1, 1]
+        return out
+
+    def _cols_T(self, M: np.ndarray) -> np.ndarray:
+        """``M T`` (columns: the cluster block times ``U``, each pair to ``x ± i y``)."""
+        return self._cols("T", M)
 
     def _rows_Tinv(self, M: np.ndarray) -> np.ndarray:
         """``T^-1 M`` (rows)."""
-        _, _, U, first = self._real
-        c = self.c
-        out = M.astype(complex)
-        if c:
-            out[:c] = U.conj().T @ M[:c]
-        out[first] = 0.5 * (M[first] - 1j * M[first + 1])
-        out[first + 1] = 0.5 * (M[first] + 1j * M[first + 1])
-        return out
+        return self._rows("Tinv", M)
+
+    def _Xd(self) -> np.ndarray:
+        Xr = self._real[0]
+        return Xr if self.scale is None else self.scale[:, None] * Xr
+
+    def _Wd(self) -> np.ndarray:
+        Wr = self._real[1]
+        return Wr if self.scale is None else Wr / self.scale[None, :]
+
+    def observability_coords(self, Q: np.ndarray) -> np.ndarray:
+        """``V^H Q V`` for a real ``Q`` (two real products and the cheap ``T``)."""
+        if self._real is None:
+            return self.V.conj().T @ Q @ self.V
+        Xd = self._Xd()
+        return self._cols("T", self._rows("TH", Xd.T @ Q @ Xd))
+
+    def controllability_coords(self, Q: np.ndarray) -> np.ndarray:
+        """``W Q W^H`` for a real ``Q``."""
+        if self._real is None:
+            return self.W @ Q @ self.W.conj().T
+        Wd = self._Wd()
+        return self._cols("TinvH", self._rows("Tinv", Wd @ Q @ Wd.T))
+
+    def observability_dense(self, Y: np.ndarray) -> np.ndarray:
+        """``Re(W^H Y W)``, symmetrised, of a Hermitian coordinate solution ``Y``: the real
+        middle factor ``T^-H Y T^-1`` first, then two real products (not four complex)."""
+        if self._real is None:
+            return symmetric_part((self.W.conj().T @ Y @ self.W).real)
+        Wd = self._Wd()
+        Mr = self._cols("Tinv", self._rows("TinvH", Y)).real
+        return symmetric_part(Wd.T @ Mr @ Wd)
+
+    def controllability_dense(self, Y: np.ndarray) -> np.ndarray:
+        """``Re(V Y V^H)``, symmetrised, of a Hermitian coordinate solution ``Y``."""
+        if self._real is None:
+            return symmetric_part((self.V @ Y @ self.V.conj().T).real)
+        Xd = self._Xd()
+        Mr = self._cols("TH", self._rows("T", Y)).real
+        return symmetric_part(Xd @ Mr @ Xd.T)
 
     def right(self, F: np.ndarray) -> np.ndarray:
         """``F V`` for a real ``F`` (k x n), by a real product."""
@@ -787,19 +868,20 @@ class ModalLyapunov:
 
     def solve_observability(self, Q: np.ndarray) -> np.ndarray:
         """``A' P + P A + Q = 0`` (dense, original coordinates)."""
-        V, W = self.V, self.W
         Q = 0.5 * (Q + Q.T)
-        Y = self.solve_observability_coords(V.conj().T @ Q @ V, hermitian=True)
-        X = (W.conj().T @ Y @ W).real
-        return 0.5 * (X + X.T)
+        Y = self.solve_observability_coords(self.observability_coords(Q), hermitian=True)
+        return self.observability_dense(Y)
 
     def solve_controllability(self, Q: np.ndarray) -> np.ndarray:
         """``A S + S A' + Q = 0`` (dense, original coordinates)."""
-        V, W = self.V, self.W
         Q = 0.5 * (Q + Q.T)
-        Y = self.solve_controllability_coords(W @ Q @ W.conj().T, hermitian=True)
-        X = (V @ Y @ V.conj().T).real
-        return 0.5 * (X + X.T)
+        Y = self.solve_controllability_coords(self.controllability_coords(Q), hermitian=True)
+        return self.controllability_dense(Y)
+
+
+def symmetric_part(X: np.ndarray) -> np.ndarray:
+    """``(X + X') / 2``."""
+    return 0.5 * (X + X.T)
 
 
 def _balance(A: np.ndarray):

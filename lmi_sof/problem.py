@@ -42,6 +42,7 @@ from .errors import (
     UnsupportedProblemError,
 )
 from .plant import Plant
+from .stability import StabilityMargin, stability_margin
 
 __all__ = ["SOFProblem", "GainParametrization", "ClosedLoop", "closed_loop_weights",
            "ADMISSIBLE_RTOL"]
@@ -389,8 +390,6 @@ class SOFProblem:
 
         An ill-posed loop (``I + Ĝ Dyu`` singular) is reported unstable.
         """
-        from .stability import StabilityMargin, stability_margin
-
         try:
             A_cl = self.closed_loop_matrix(G_hat)
         except NotStabilizingError:

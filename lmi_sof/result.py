@@ -8,6 +8,8 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import OptimizeResult
 
+from .stability import stability_margin
+
 __all__ = ["Status", "SOFResult", "History"]
 
 
@@ -132,8 +134,6 @@ def make_result(
     Here ``J`` is only guarded (a rounding-level negative value becomes 0, the raw
     value in ``info["J_raw"]``) and the ``marginal`` flag is computed when not given.
     """
-    from .stability import stability_margin
-
     m, p = problem.gain_shape
     info = dict(info or {})
     has_gain = G is not None and np.all(np.isfinite(G))

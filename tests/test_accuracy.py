@@ -14,6 +14,7 @@ import lmi_sof
 from lmi_sof import accuracy
 from lmi_sof.cost import CostModel
 from lmi_sof.errors import InaccurateCostError
+from lmi_sof.models.crm_gla_system import CRMModel
 from lmi_sof.result import Status
 
 MARGINS = (1e-3, 1e-6, 1e-9, 1e-11)
@@ -86,6 +87,26 @@ def test_double_residual_estimate_covers_the_true_error_where_it_decides(boundar
     assert hows[-1] != "residual (double)"
     if prob.name != "TF1":  # TF1: |P| reaches 6e12 where S is small, the double floor never decides
         assert hows[0] == "residual (double)"
+
+
+def test_double_residual_estimate_decides_above_the_extended_precision_size():
+    # the CRM's GLA loop: 281 states (no extended-precision residual), a modal factorisation
+    # with kappa(V) = 4.7e3. The Gramians' estimate times kappa(V) put the error of J at
+    # 1e-8 relative, the trust tolerance itself: half of Newton's trial points were
+    # untrusted and it stalled 6 % above the optimum. The double-precision residual has no
+    # kappa(V) factor; where it decides, it covers the refined evaluation's difference
+    prob = CRMModel().gla_problem(sensors="nz_q", rho=0.015)
+    assert prob.n > accuracy.LD_MAX_N
+    rng = np.random.default_rng(0)
+    for G in (np.zeros((prob.m, prob.p)), 0.05 * rng.standard_normal((prob.m, prob.p))):
+        pt = CostModel(prob).point(G)
+        assert pt.stable and pt.lyap.kind == "eigen" and pt.lyap.cond > 1e3
+        acc = pt.accuracy
+        ref = accuracy.evaluate(prob, G)
+        assert ref.trusted
+        assert acc.how == "residual (double)"
+        assert acc.rel_err <= accuracy._FAST_FRACTION * accuracy.TRUST_RTOL
+        assert abs(pt.J - ref.J) <= acc.abs_err + ref.abs_err
 
 
 def test_refined_evaluation_is_accurate_to_its_stated_error(boundary_points):

@@ -221,3 +221,29 @@ def test_blocked_triangular_solves_match_scipy_above_the_blocking_size():
     for got, ref in [(lyap.solve_observability(Q), solve_continuous_lyapunov(A.T, -Q)),
                      (lyap.solve_controllability(Q), solve_continuous_lyapunov(A, -Q))]:
         np.testing.assert_allclose(got, ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("make", [_jordan_in_random, _lightly_damped, "aircraft"])
+def test_real_congruences_equal_the_complex_products(make, aircraft_loops):
+    """``V^H Q V``, ``W Q W^H`` and back to dense in real arithmetic (block ``T`` factors)."""
+    A = aircraft_loops[1] if make == "aircraft" else make()
+    n = A.shape[0]
+    rng = np.random.default_rng(9)
+    fac = closed_loop_factorization(A)
+    assert fac.kind in ("eigen", "block")
+    if make == "aircraft":  # the block kind, balanced coordinates
+        assert fac.kind == "block" and fac.scale is not None
+    V, W = fac.V, fac.W
+    Q = rng.standard_normal((n, n))
+    Q = Q + Q.T
+    H = rng.standard_normal((n, n)) + 1j * rng.standard_normal((n, n))
+    H = H + H.conj().T
+    for got, ref in [(fac.observability_coords(Q), V.conj().T @ Q @ V),
+                     (fac.controllability_coords(Q), W @ Q @ W.conj().T),
+                     (fac.observability_dense(H), (W.conj().T @ H @ W).real),
+                     (fac.controllability_dense(H), (V @ H @ V.conj().T).real)]:
+        assert np.linalg.norm(got - ref) <= 1e-12 * np.linalg.norm(ref)
+    schur_fac = closed_loop_factorization(A, path="schur")
+    Z = schur_fac.Z
+    assert np.allclose(schur_fac.observability_coords(Q), Z.T @ Q @ Z, rtol=0, atol=1e-12 * n)
+    assert np.allclose(schur_fac.controllability_dense(Q), Z @ Q @ Z.T, rtol=0, atol=1e-12 * n)

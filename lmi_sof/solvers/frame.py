@@ -58,7 +58,7 @@ import pandas as pd
 
 from ..accuracy import TRUST_RTOL, CostEvaluation, evaluate
 from ..errors import NotStabilizingError
-from ..result import SOFResult, Status
+from ..result import SOFResult, Status, make_result
 from ..stability import stability_margin
 
 __all__ = ["RunFrame", "COMMON_COLUMNS", "clock"]
@@ -247,7 +247,10 @@ class RunFrame:
                 if status == Status.CONVERGED:
                     status = Status.UNCERTIFIED
             try:
-                sm = stability_margin(self.problem.closed_loop_matrix(G))
+                # the eigenvalues of the evaluation's own Schur form (the same loop up to
+                # an exact diagonal scaling): no second eigendecomposition
+                sm = stability_margin(self.problem.closed_loop_matrix(G),
+                                      eigenvalues=ev.eigenvalues)
             except Exception:  # noqa: BLE001 - an ill-posed loop (I + G Dyu singular)
                 sm = None
             if sm is not None:
@@ -272,6 +275,5 @@ class RunFrame:
 
 
 def _result(**kw) -> SOFResult:
-    from ..result import make_result
 
     return make_result(**kw)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import models
+from ..cost import cost
 from ..errors import OptionError
 from ..plant import Plant
 from ..problem import SOFProblem
@@ -60,8 +61,6 @@ class ReferenceProblem:
     @property
     def J_stab(self) -> float:
         """``J(G_stab)`` (``inf`` without a known stabilising gain)."""
-        from ..cost import cost
-
         return np.inf if self.G_stab is None else float(cost(self.problem, self.G_stab))
 
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .aero import PanelMesh
+from .errors import MachOutOfRangeError
 from .geometry import GRA, Layout
 from .structure import BeamModel, ModalModel
 
@@ -195,8 +196,6 @@ class GAFSet:
         MachOutOfRangeError
             ``mach`` is not one of the computed Mach numbers.
         """
-        from .errors import MachOutOfRangeError
-
         i = int(np.argmin(np.abs(self.mach - mach)))
         if abs(self.mach[i] - mach) > 1e-6:
             computed = [float(x) for x in np.round(self.mach, 3)]

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .actuators import actuator_matrices
 from .assemble import GeneralizedStructure, assemble
 from .response import GafInterpolant
 from .rfa import RationalFit
@@ -119,8 +120,6 @@ class _Feedback:
 
     @classmethod
     def of(cls, struct: GeneralizedStructure, G: np.ndarray) -> _Feedback:
-        from .actuators import actuator_matrices
-
         n, nm = struct.nh, struct.nh - 2
         Sacc = np.zeros((struct.acc.shape[0], n))
         Sacc[:, :nm] = struct.acc

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...cost import CostModel, CostPoint
+from ...lyapunov import symmetric_part
 from ...result import Status
 from ..frame import clock
 
@@ -102,11 +103,11 @@ def metric(model, pt) -> Metric | None:
 
     ``None`` when ``J`` has no curvature at all along the free directions.
     """
-    lam, V = np.linalg.eigh(_sym(model.gauss_newton_part(pt)))
+    lam, V = np.linalg.eigh(symmetric_part(model.gauss_newton_part(pt)))
     if not lam.size:  # no free parameters
         return None
     if not lam[-1] > 0 or lam[0] < lam[-1] / _METRIC_COND:
-        lam, V = np.linalg.eigh(_sym(model.hess(pt)))
+        lam, V = np.linalg.eigh(symmetric_part(model.hess(pt)))
         lam = np.abs(lam)
     top = float(np.max(lam, initial=0.0))
     if not top > 0:
@@ -175,10 +176,6 @@ def decrement(met: Metric, pt, g: np.ndarray) -> float:
     if J <= 0:
         return 0.0 if dec == 0 else np.inf
     return float(np.sqrt(dec / J))
-
-
-def _sym(M: np.ndarray) -> np.ndarray:
-    return 0.5 * (M + M.T)
 
 
 @dataclass
@@ -316,10 +313,15 @@ def descent(
                 # step is right even when J cannot resolve its decrease; a shortened step
                 # must decrease J for real, or the loop would creep on rounding noise
                 # (within the rounding of both values: the trial's J may be the less accurate)
-                slack = noise + term.noise(new) if t == 1.0 and new.stable else 0.0
+                full = t == 1.0 and new.stable
+                bound = pt.J + c1 * t * slope
                 # a J that is rounding, not a value, is never a decrease (the accuracy
-                # test is the dearest check, so it comes last)
-                if new.stable and new.J <= pt.J + c1 * t * slope + slack and new.trusted:
+                # test is the dearest check, so it comes last: the trial's own noise is
+                # read only where the current point's does not already decide)
+                decrease = new.stable and (
+                    new.J <= bound + (noise if full else 0.0)
+                    or (full and new.J <= bound + noise + term.noise(new)))
+                if decrease and new.trusted:
                     accepted = (trial, new, t, float(np.linalg.norm(t * cand.d)))
                     break
                 if new.stable:  # safeguarded quadratic interpolation of J along the ray

@@ -1,9 +1,11 @@
 """Run state and the phases every iterative-LMI method shares (phase 0, phase 1, result).
 
 * **Phase 0**: LQR/H2 state feedback from the Riccati equation
-  (:func:`lmi_sof.bounds.lqr_solution`): ``K_lqr``, ``X_lqr`` and the lower bound ``J_lqr``;
-  skipped above :data:`LQR_MAX_N` states, where phase 1 does not use it and its solver
-  (a QZ decomposition of order ``2n``) alone outlasts a run's budget (180 s at n = 1006).
+  (:func:`lmi_sof.bounds.lqr_solution`): ``K_lqr``, ``X_lqr`` and the lower bound ``J_lqr``,
+  at every size: above :data:`~lmi_sof.bounds.QZ_MAX_N` states by Newton-Kleinman from
+  ``K = 0`` (the QZ decomposition of order ``2n`` alone outlasts a run's budget at n = 1006:
+  180 s, Newton-Kleinman 12 Lyapunov solves, 18 s); skipped only for an unstable plant of
+  more than :data:`UNSTABLE_LQR_MAX_N` states (no Newton-Kleinman start ``K = 0``).
 * **Phase 1**: a certified stabilising static gain. A given ``G0`` is certified by its
   Lyapunov matrix; otherwise one S-variable SDP (Peaucelle–Arzelier type) with
   ``K_ref = K_lqr`` fixed, ``G1 = S^-1 L``; if it fails, the same SDP on a
@@ -30,7 +32,9 @@ from ...bounds import lqr_solution
 from ...cost import CostModel, cost
 from ...errors import OptionError, ShapeError
 from ...result import SOFResult, Status
-from ..frame import COMMON_COLUMNS
+from ...stability import spectral_abscissa
+from ..descent.common import start_parameters
+from ..frame import COMMON_COLUMNS, RunFrame
 from .certify import Certificate, certify
 from .lmi_blocks import (
     CLARABEL_RETRY_SETTINGS,
@@ -49,11 +53,11 @@ __all__ = ["Context", "Iterate", "Start", "initialise", "start_run", "finish", "
 #: instead of running the phase-1 SDP (see the module docstring).
 SDP_PHASE1_MAX_N = 40
 
-#: Above this many states phase 0 (the LQR Riccati equation) is skipped: only the phase-1
-#: SDPs use ``K_lqr`` (n <= :data:`SDP_PHASE1_MAX_N`), and the objective normalisation by
-#: ``J_lqr`` (:func:`~lmi_sof.solvers.lmi.lmi_blocks.scale_problem`) conditions the SDPs,
-#: not the Riccati steps (whose tolerances are relative).
-LQR_MAX_N = 300
+#: Above this many states phase 0 is skipped for an open-loop unstable plant: Newton-Kleinman
+#: needs a stabilising start (``K = 0`` is one only for a stable ``A``), and the QZ of order
+#: ``2n`` alone outlasts a run's budget (180 s at n = 1006).
+UNSTABLE_LQR_MAX_N = 300
+
 
 #: A solver answer whose Lyapunov inequality fails by at most this much (relative, as in
 #: :func:`~lmi_sof.solvers.lmi.certify.certify`) is repaired: ``P + c Y`` with
@@ -527,7 +531,6 @@ def _base_gain(ctx: Context, sd: ScaledData):
     if (np.max(np.linalg.eigvals(sd.A).real) < 0
             and pr.parametrization.residual(zero) <= 1e-12):
         return sd.to_scaled_gain(zero), "zero", "G = 0 (the plant is open-loop stable)"
-    from ..descent.common import start_parameters
 
     theta, init = start_parameters(pr, None, time_limit=ctx.time_left())
     if theta is None:
@@ -618,7 +621,6 @@ def _large_start(ctx: Context, sd: ScaledData, lqr=None) -> Start:
 
 def _continuation_start(ctx: Context, sd: ScaledData) -> Start:
     """The shift continuation of the descent methods (Lyapunov solves only), certified."""
-    from ..descent.common import start_parameters
 
     pr = ctx.problem
     theta, init = start_parameters(pr, None, time_limit=ctx.time_left())
@@ -646,7 +648,7 @@ def initialise(ctx: Context, sd: ScaledData, G0, lqr, *, fallback: bool,
         Gs = sd.to_scaled_gain(pr.transformed_gain(G0))
         return _start_from_gain(ctx, sd, sd.gain_of(sd.theta_of(Gs)), "G0", "G0")
     if ctx.start == "zero" or (sd.n > SDP_PHASE1_MAX_N and (lqr is not None or
-                                                             sd.n > LQR_MAX_N)):
+                                                             sd.n > UNSTABLE_LQR_MAX_N)):
         return _large_start(ctx, sd, lqr)
     if lqr is None:
         # no K_lqr for the phase-1 SDPs: the shift continuation needs none
@@ -879,7 +881,6 @@ def make_context(problem, method: str, *, frame, max_sdp: int, tol: float, patie
                  solver_options: dict | None) -> Context:
     """Validate the common options and create the run context (``frame``: the run frame)."""
     if frame is None:  # a direct call outside lmi_sof.solve
-        from ..frame import RunFrame
 
         frame = RunFrame(problem, method=method)
     solver = str(solver).upper()
@@ -903,12 +904,15 @@ def prepare(ctx: Context, *, scaling: bool, G0):
                              f"G0 is off the admissible gain set by {res:.3g} (structure mask "
                              "zeros or the finite-cost condition D11 - D12 G D21 = 0)")
     lqr = None
-    if pr.n > LQR_MAX_N:
-        ctx.info["lqr_reason"] = (f"phase 0 skipped: n = {pr.n} > {LQR_MAX_N} (phase 1 does not "
-                                  "use the LQR gain there)")
+    if pr.n > UNSTABLE_LQR_MAX_N and not spectral_abscissa(pr.A) < 0:
+        ctx.info["lqr_reason"] = (f"phase 0 skipped: n = {pr.n} > {UNSTABLE_LQR_MAX_N} with an "
+                                  "unstable A "
+                                  "(no Newton-Kleinman start K = 0, and the QZ of order 2n "
+                                  "outlasts a run's budget)")
     else:
         try:
             lqr = lqr_solution(pr)
+            ctx.info["lqr_method"] = lqr.method
         except (np.linalg.LinAlgError, ValueError) as exc:
             # a failed CARE is not a proof that (A, B) is not stabilisable: a mode on the
             # imaginary axis that the weight does not see also puts Hamiltonian eigenvalues

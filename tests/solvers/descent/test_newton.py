@@ -9,6 +9,7 @@ from sof_fixtures import random_plant_problem
 import lmi_sof
 from lmi_sof.bounds import lqr_solution
 from lmi_sof.errors import ShapeError, UnknownMethodError
+from lmi_sof.models.crm_gla_system import CRMModel
 from lmi_sof.threads import blas_threads
 
 J_HE1_LQ = 13.31145053
@@ -150,6 +151,22 @@ def test_local_trust_region_reaches_lqr_for_state_feedback(seed):
     assert res.success
     np.testing.assert_allclose(res.G, lqr.K, atol=1e-8 * max(1, np.abs(lqr.K).max()))
     assert res.J == pytest.approx(lqr.J, rel=1e-10)
+
+
+def test_newton_converges_on_the_crm_gla_problem_from_zero():
+    # 281 states: above LD_MAX_N the accuracy of every trial point was the Gramians'
+    # estimate times kappa(V) = 4.7e3, 1e-8 relative, the trust tolerance; about half the
+    # trials were untrusted and Newton stalled after 20 iterations at J = 0.6927 (scipy's
+    # trust-exact, 49 iterations, at 0.6541). The double residual test serves every n
+    prob = CRMModel().gla_problem(sensors="nz_q", rho=0.015)
+    G0 = np.zeros((prob.m, prob.p))
+    with blas_threads(1):
+        res = lmi_sof.solve(prob, "newton", G0=G0)
+        ref = lmi_sof.solve(prob, "trust-exact", G0=G0)
+    assert res.status == "converged", res.message
+    assert ref.status == "converged", ref.message
+    assert res.J == pytest.approx(ref.J, rel=1e-9)
+    assert res.nit < 12
 
 
 def test_newton_converges_on_the_gla_problem_from_zero():

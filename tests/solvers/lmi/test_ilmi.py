@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import warnings
 
 import cvxpy as cp
@@ -17,6 +18,9 @@ from lmi_sof.solvers.frame import RunFrame
 from lmi_sof.solvers.lmi import phases
 from lmi_sof.solvers.lmi.ilmi import ilmi
 from lmi_sof.solvers.lmi.riccati_step import RiccatiConvexStep
+
+# the module (the package's name `bounds` is the function)
+bounds_mod = importlib.import_module("lmi_sof.bounds")
 
 J_HE1_LQ = 13.31145053
 
@@ -250,6 +254,23 @@ def test_large_plant_start_without_sdp(monkeypatch):
     res = lmi_sof.solve(unstable, "ilmi")
     assert res.info["phase1"] in ("state-feedback", "continuation") and res.nsdp == 0
     assert abs(res.J - J_HE1_LQ) / J_HE1_LQ < 1e-8
+
+
+def test_state_feedback_start_above_the_qz_size(monkeypatch):
+    """Phase 0 at every size: above QZ_MAX_N a stable plant's LQR comes from
+    Newton-Kleinman and phase 1 starts from it; an unstable one skips phase 0 (its reason)."""
+    monkeypatch.setattr(phases, "SDP_PHASE1_MAX_N", 3)
+    monkeypatch.setattr(phases, "UNSTABLE_LQR_MAX_N", 3)
+    monkeypatch.setattr(bounds_mod, "QZ_MAX_N", 3)
+    stable = lmi_sof.models.helicopter("lq").shifted(1.0)
+    sf = lmi_sof.solve(stable, "ilmi")
+    assert sf.info["lqr_method"] == "newton-kleinman"
+    assert sf.info["phase1"] == "state-feedback" and sf.info["state_feedback_fraction"] > 0
+    ref = lmi_sof.solve(stable, "newton")
+    assert sf.status == Status.CONVERGED and sf.J == pytest.approx(ref.J, rel=1e-8)
+    unstable = lmi_sof.solve(lmi_sof.models.helicopter("lq"), "ilmi")
+    assert "unstable A" in unstable.info["lqr_reason"] and "lqr_method" not in unstable.info
+    assert abs(unstable.J - J_HE1_LQ) / J_HE1_LQ < 1e-8
 
 
 def test_zero_start_on_a_small_plant():
