@@ -64,13 +64,6 @@ SDP_SIZE_CAP = 20
 #: the per-run budget bounds the rest (the aircraft converges in ~15 s, the CRM in ~50 s).
 UNCAPPED = ("ilmi",)
 
-#: State-dimension caps of first-order baselines in the ``main`` group: Anderson-Moore's
-#: descent needs about 700 iterations on the CRM (277 states) and ends at the time limit
-#: under every budget (two runs were a quarter of the main job's CPU time); its CRM rows
-#: are in ``benchmarks/newton_speed.py`` (from the same common starts) and in the other
-#: groups.
-MAIN_SIZE_CAPS = {"anderson-moore": 200}
-
 
 class ConfigError(ValueError):
     """A bad case, method, option or number on the command line (one-line message)."""
@@ -275,8 +268,7 @@ def method_groups() -> dict[str, tuple[str, ...]]:
     ``all`` and ``main``: every single-run method, the SDP methods except :data:`UNCAPPED`
     capped at :data:`SDP_SIZE_CAP` states (every step of ``ilmi-ls``/``ilmi-vk`` is an SDP;
     they refuse more than 60 states themselves, so they meet the aircraft and the CRM only
-    in ``heavy``, as ``unsupported`` rows), in ``main`` also the caps of
-    :data:`MAIN_SIZE_CAPS`; then the searches: ``main`` those of
+    in ``heavy``, as ``unsupported`` rows), then the searches: ``main`` those of
     :data:`MAIN_SEARCHES` (Newton's and BFGS's, the like-with-like comparison of the
     strategy), ``all`` one per local method (also the group ``searches``); ``sweep``:
     Newton, ILMI and two baselines, and ``search[newton]``;
@@ -298,9 +290,7 @@ def method_groups() -> dict[str, tuple[str, ...]]:
     all_searches = tuple(search_label(m) for m in _search_locals(table)) if SEARCH in table \
         else ()
     sweep = [n for n in ("newton", "ilmi", "bfgs", "anderson-moore") if n in table]
-    main = tuple(f"{n}[max_n={MAIN_SIZE_CAPS[n]}]" if n in MAIN_SIZE_CAPS else lab
-                 for n, lab in zip(single, every, strict=True))
-    return {"all": every + all_searches, "main": main + searches,
+    return {"all": every + all_searches, "main": every + searches,
             "sweep": tuple(_capped(n, table) for n in sweep) + searches[:1],
             "heavy": tuple(lab for lab in ("newton", "ilmi", "ilmi[tau=1.0]", "ilmi-ls")
                            if lab.split("[")[0] in table),
