@@ -263,8 +263,25 @@ def test_jordan_cluster_is_robustly_stable_where_its_first_order_test_fails():
     assert first_order
     assert accuracy.robustly_stable(lyap, E)
     assert not accuracy._unresolved_point(lyap, J, np.zeros_like(J))
+    # a cost point's test takes the proof too: with the rounding of forming the loop at
+    # ||dA|| = 1e-9 its first-order test fails, the Lyapunov proof resolves it
+    assert not accuracy._unresolved_point(lyap, J, np.full_like(J, 5e-10))
     near = np.array([[-1e-10, 1.0], [0.0, -1.0]])
     assert not accuracy.robustly_stable(lmi_sof.lyapunov.SchurLyapunov(near), 1e-9)
+
+
+def test_the_independent_evaluation_takes_the_lyapunov_proof(monkeypatch):
+    # where the first-order test calls a loop unresolved, evaluate still reports its value
+    # when the Lyapunov proof resolves stability (HE1 at its optimum: margin ~0.1), and
+    # refuses it when the proof fails too
+    prob = lmi_sof.models.helicopter("lq")
+    G = lmi_sof.solve(prob, "newton").G
+    monkeypatch.setattr(accuracy, "_unresolved", lambda lyap, E: (True, True))
+    ev = accuracy.evaluate(prob, G)
+    assert ev.stable and ev.trusted and np.isfinite(ev.J)
+    monkeypatch.setattr(accuracy, "robustly_stable", lambda lyap, E: False)
+    ev = accuracy.evaluate(prob, G)
+    assert not ev.trusted and not np.isfinite(ev.J)
 
 
 def test_stability_is_judged_in_the_coordinates_of_the_factorisation(monkeypatch):
