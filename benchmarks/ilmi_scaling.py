@@ -72,6 +72,8 @@ def _row(label, case, n, res, sec, newton, newton_sec):
     return {
         "case": case, "n": n, "variant": label, "status": str(res.status),
         "phase1": res.info.get("phase1"), "steps": res.nit, "nsdp": res.nsdp,
+        # Anderson extrapolations worse than the certified bound: no convex step for them
+        "screened": (res.info.get("steps") or {}).get("screened", 0),
         "cpu_s": sec, "sec_per_step": sec / max(int(res.nit), 1),
         "sec_to_1e-4": time_to_target(res.history, J_ref),
         "J": res.J, "bound": res.get("bound", np.nan), "J_newton": J_ref,
@@ -204,7 +206,7 @@ def write_md(df: pd.DataFrame, args, total: float | None) -> None:
     """``results/ilmi_scaling.md`` from the table."""
     import cvxpy
 
-    cols = ["case", "variant", "status", "phase1", "steps", "cpu_s", "newton_cpu_s",
+    cols = ["case", "variant", "status", "phase1", "steps", "screened", "cpu_s", "newton_cpu_s",
             "time_ratio", "rel_gap", "bound_gap", "proved", "proved_iterates", "load"]
     head = df[df.case.isin(["aircraft", "aircraft-gla", "crm", "NN18"])
               & df.variant.isin(["ilmi", "ilmi[start=zero]"])]
@@ -218,7 +220,9 @@ def write_md(df: pd.DataFrame, args, total: float | None) -> None:
           "'bound_gap' = (J or certified bound - J_newton) / J_newton, Newton from G0=None "
           "(its search); 'time_ratio' = ILMI CPU s / Newton CPU s; 'proved': the returned "
           "certificate passes the rigorous test (lmi_sof.verify); 'proved_iterates': accepted "
-          "iterates with a proof / accepted (every iterate is tested up to 60 states)."
+          "iterates with a proof / accepted (every iterate is tested up to 60 states); "
+          "'screened': Anderson extrapolations whose cost was above the certified bound, "
+          "given no convex step."
           + ("" if total is None else f" Total benchmark CPU time {total:.0f} s."), "",
           "## State-feedback start vs G = 0 on the headline models", "",
           head[cols].to_markdown(index=False, floatfmt=".3g"), "",

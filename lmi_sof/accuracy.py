@@ -703,8 +703,8 @@ def _evaluate(problem, G, *, rtol, max_steps, balance: bool) -> CostEvaluation:
     F1 = L["C1"] - (L["D12"] @ Gl) @ L["C"]
     F3 = L["B1"] - BGl @ L["D21"]
     A64 = problem.A - problem.B @ G @ problem.C   # as every double-precision path forms it
-    if not (np.all(np.isfinite(A64)) and np.all(np.isfinite(F1.astype(float)))
-            and np.all(np.isfinite(F3.astype(float)))):
+    F1d, F3d = F1.astype(float), F3.astype(float)  # (a long double beyond the double range)
+    if not (np.all(np.isfinite(A64)) and np.all(np.isfinite(F1d)) and np.all(np.isfinite(F3d))):
         return CostEvaluation(np.inf, 0.0, 0.0, False, False, 0, True)
     # a diagonal power-of-2 balancing of this closed loop (exact, J is invariant): badly
     # scaled aeroelastic models lose digits in their own coordinates (the regional
@@ -722,6 +722,7 @@ def _evaluate(problem, G, *, rtol, max_steps, balance: bool) -> CostEvaluation:
         T, Ti = sc.astype(_LD), (1.0 / sc).astype(_LD)
         Acl = Ti[:, None] * Acl * T[None, :]
         F1, F3 = F1 * T[None, :], Ti[:, None] * F3
+        F1d, F3d = F1d * sc[None, :], (1.0 / sc)[:, None] * F3d  # powers of 2: exact
         A64 = (1.0 / sc)[:, None] * A64 * sc[None, :]
         mA = (1.0 / sc)[:, None] * mA * sc[None, :]
         m1, m3 = m1 * sc[None, :], (1.0 / sc)[:, None] * m3
@@ -739,7 +740,6 @@ def _evaluate(problem, G, *, rtol, max_steps, balance: bool) -> CostEvaluation:
                               eigenvalues=lyap.eigenvalues)
     # the weights in double at BLAS speed (their extended-precision products cost n^2 q
     # non-BLAS operations: 20 Schur forms at n = 1000 with a full-rank state weight)
-    F1d, F3d = F1.astype(float), F3.astype(float)
     W1d, W3d = F1d.T @ F1d, F3d @ F3d.T
     P = lyap.solve_observability(W1d)
     S = lyap.solve_controllability(W3d)

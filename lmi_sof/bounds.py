@@ -118,16 +118,17 @@ def _newton_kleinman(pr) -> LQRSolution:
     ``F'F`` (formed as a square: PSD by construction) gives ``K_{k+1} = Quu^-1 (B'X_k +
     Qxu')``; the iterates decrease monotonically to the stabilising solution.
     """
-    if not spectral_abscissa(pr.A) < 0:
-        raise np.linalg.LinAlgError("Newton-Kleinman from K = 0 needs a stable A")
     K = np.zeros((pr.m, pr.n))
     X = None
     last = np.inf
     for it in range(1, _NK_MAX_IT + 1):
         Ak = pr.A - pr.B @ K
+        # the first factorisation is that of A itself (K = 0): its stability test is the
+        # precondition's
         lyap = closed_loop_factorization(Ak)
         if not lyap.is_stable:
-            raise np.linalg.LinAlgError(f"Newton-Kleinman iterate {it} is not stabilising")
+            raise np.linalg.LinAlgError("Newton-Kleinman from K = 0 needs a stable A" if it == 1
+                                        else f"Newton-Kleinman iterate {it} is not stabilising")
         F = pr.C1 - pr.D12 @ K
         X = lyap.solve_observability(F.T @ F)
         K_new = np.linalg.solve(pr.Quu, pr.B.T @ X + pr.Qxu.T)

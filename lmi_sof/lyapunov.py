@@ -122,8 +122,6 @@ def _trsyl_blocked(A, B, C, trana, tranb):
     return X
 
 
-
-
 def _quasi_triangular_moduli(T: np.ndarray) -> np.ndarray:
     """``|λ|`` of the 1x1 and 2x2 diagonal blocks of a real Schur form (vectorised)."""
     d = np.diag(T)
@@ -521,15 +519,9 @@ class ModalLyapunov:
             # (D_C^H + d_t I)^{-1} for every cluster row t (block diagonal by groups, like
             # D_C), and its conjugate transpose
             Rc = np.zeros((c, c, c), complex)
-            bm = max(b - a for a, b in groups)
-            pad = np.zeros((c, len(groups), bm, bm), complex)  # blocks padded by identity
-            pad[:] = np.eye(bm)
-            for k, (a, b) in enumerate(groups):
-                pad[:, k, :b - a, :b - a] = DC[a:b, a:b].conj().T[None] + lc[:, None, None] * \
-                    np.eye(b - a)
-            inv = np.linalg.inv(pad)
-            for k, (a, b) in enumerate(groups):
-                Rc[:, a:b, a:b] = inv[:, k, :b - a, :b - a]
+            for a, b in groups:  # one batched inverse per group, over the c rows
+                Rc[:, a:b, a:b] = np.linalg.inv(DC[a:b, a:b].conj().T[None]
+                                                + lc[:, None, None] * np.eye(b - a))
             self._Rc, self._RcH = Rc, Rc.conj().transpose(0, 2, 1)
             self._DcH = DC.conj().T.copy()
             # cluster rows against the 1x1 blocks: -1 / (conj(d_r) + λ_j), (c, n - c)
@@ -700,14 +692,6 @@ class ModalLyapunov:
         out[..., first + 1] = a * Bp[0, 1] + b * Bp[1, 1]
         return out
 
-    def _cols_T(self, M: np.ndarray) -> np.ndarray:
-        """``M T`` (columns: the cluster block times ``U``, each pair to ``x ± i y``)."""
-        return self._cols("T", M)
-
-    def _rows_Tinv(self, M: np.ndarray) -> np.ndarray:
-        """``T^-1 M`` (rows)."""
-        return self._rows("Tinv", M)
-
     def _Xd(self) -> np.ndarray:
         Xr = self._real[0]
         return Xr if self.scale is None else self.scale[:, None] * Xr
@@ -753,7 +737,7 @@ class ModalLyapunov:
             return F @ self.V
         Xr = self._real[0]
         Fd = F if self.scale is None else F * self.scale[None, :]
-        return self._cols_T(Fd @ Xr)
+        return self._cols("T", Fd @ Xr)
 
     def left(self, F: np.ndarray) -> np.ndarray:
         """``W F`` for a real ``F`` (n x k), by a real product."""
@@ -761,7 +745,7 @@ class ModalLyapunov:
             return self.W @ F
         Wr = self._real[1]
         Fd = F if self.scale is None else F / self.scale[:, None]
-        return self._rows_Tinv(Wr @ Fd)
+        return self._rows("Tinv", Wr @ Fd)
 
     def gram_right(self, F: np.ndarray) -> np.ndarray:
         """``(F V)^H (F V)`` for a real ``F`` (``V^H F'F V``, Hermitian)."""
@@ -769,8 +753,8 @@ class ModalLyapunov:
             FV = self.right(F)
             return FV.conj().T @ FV
         G = (F if self.scale is None else F * self.scale[None, :]) @ self._real[0]
-        R = self._cols_T(G.T @ G)  # real Gram matrix, then T^H R T
-        return self._cols_T(R.conj().T)
+        R = self._cols("T", G.T @ G)  # real Gram matrix, then T^H R T
+        return self._cols("T", R.conj().T)
 
     def gram_left(self, F: np.ndarray) -> np.ndarray:
         """``(W F)(W F)^H`` for a real ``F`` (``W F F' W^H``, Hermitian)."""
@@ -778,8 +762,8 @@ class ModalLyapunov:
             WF = self.left(F)
             return WF @ WF.conj().T
         G = self._real[1] @ (F if self.scale is None else F / self.scale[:, None])
-        S = self._rows_Tinv(G @ G.T)  # real Gram matrix, then T^-1 S T^-H
-        return self._rows_Tinv(S.conj().T)
+        S = self._rows("Tinv", G @ G.T)  # real Gram matrix, then T^-1 S T^-H
+        return self._rows("Tinv", S.conj().T)
 
     # --------------------------------------------------------------- solves
     def _count(self, Q: np.ndarray) -> None:

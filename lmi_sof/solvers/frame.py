@@ -267,13 +267,9 @@ class RunFrame:
                 J_true = 0.0
         else:
             G, J_true = None, np.inf
-        return _result(problem=self.problem, method=self.method, G=G, J=J_true, status=status,
-                       message=message, nit=nit, history=self.history(), time=t_method,
-                       x=x, jac=jac, nfev=nfev, nlyap=nlyap, nsdp=nsdp, G0=self.G0,
-                       bound=bound, info=inf, marginal=marginal, abscissa=abscissa,
-                       J_rel_err=J_rel_err)
-
-
-def _result(**kw) -> SOFResult:
-
-    return make_result(**kw)
+        return make_result(problem=self.problem, method=self.method, G=G, J=J_true,
+                           status=status, message=message, nit=nit, history=self.history(),
+                           time=t_method,
+                           x=x, jac=jac, nfev=nfev, nlyap=nlyap, nsdp=nsdp, G0=self.G0,
+                           bound=bound, info=inf, marginal=marginal, abscissa=abscissa,
+                           J_rel_err=J_rel_err)

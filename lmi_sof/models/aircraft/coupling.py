@@ -72,7 +72,6 @@ class LoadStation:
         return p[:, 0] < self.position
 
 
-
 @dataclass(frozen=True)
 class GustZones:
     """Gust split by receiving surface (thesis §2.2.2), each with its own reference.

@@ -428,7 +428,6 @@ def strain_energy_shares(model: BeamModel, phi_full: np.ndarray) -> np.ndarray:
     return E / np.maximum(E.sum(axis=1, keepdims=True), 1e-300)
 
 
-
 def kinetic_energy_shares(model: BeamModel, phi_full: np.ndarray) -> np.ndarray:
     """Kinetic-energy share of wing, fuselage (with the fin) and HT for each column.
 

@@ -36,7 +36,6 @@ def newton_direction(model: CostModel, *, delta: float = 1e-12,
     a definite but nearly singular Hessian, which takes huge steps along
     nearly flat directions (measured side by side, see the issue notes).
     """
-
     if globalization not in GLOBALIZATIONS:
         raise ValueError(f"globalization must be one of {GLOBALIZATIONS}, got {globalization!r}")
 
@@ -62,7 +61,6 @@ def anderson_moore_direction(model: CostModel):
     ``ΔG = Quu^{-1}(B'P + Qxu') S C'(CSC')^{-1} - G``; with a mask it is the same
     quadratic model restricted to the free entries, so it stays a descent direction.
     """
-
     def direction(pt: CostPoint, g: np.ndarray) -> Direction:
         H0 = model.gauss_newton_part(pt)
         reg = 1e-12 * max(float(np.trace(H0)), np.finfo(float).tiny)

@@ -25,7 +25,6 @@ CG_MIN_PARAMS = 100
 
 def newton_cg_direction(model: CostModel, *, max_iter: int | None = None):
     """Preconditioned truncated CG on the Newton system (negative-curvature exit)."""
-
     def direction(pt: CostPoint, g: np.ndarray) -> Direction:
         k = g.size
         M = model.gauss_newton_part(pt)

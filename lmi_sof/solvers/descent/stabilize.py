@@ -138,7 +138,6 @@ def _weak_wolfe(f, x, fx, gx, d, *, c1=1e-4, c2=0.9, max_steps=40):
 
 def _bfgs_abscissa(problem, theta0, *, target, maxiter, deadline):
     """Minimise ``α`` from ``theta0`` until ``α <= target``; returns (theta, α, nit, why)."""
-
     def f(th):
         return abscissa_and_gradient(problem, th)
 

@@ -127,7 +127,6 @@ def ilmi_ls(problem, G0=None, *, frame=None, max_sdp: int = 300, tol: float = 1e
     return finish(ctx, status=status, message=f"{start.message}; {message}", G0=G0, nit=nit)
 
 
-
 def _line_search(ctx: Context, sd: ScaledData, G_from: np.ndarray, G_to: np.ndarray,
                  J_to: float, *, max_doublings: int = 30) -> tuple[float, np.ndarray, float]:
     """Extrapolate along a step: ``G(ω) = G_from + ω (G_to - G_from)``, ω = 2, 4, ...

@@ -70,8 +70,12 @@ the abscissa, the stability witness and the Newton–Kleinman start there
 (:meth:`~lmi_sof.solvers.lmi.riccati_step.RiccatiConvexStep.linearisation`);
 Newton–Kleinman runs chord corrections on a frozen factorisation; a step is solved inexactly
 by the forcing rule (``forcing``); a step's first inner Hessian serves its other inner
-iterations (and, near convergence, the next step); the run stops when an accepted step predicts
-a relative decrease at most :data:`STEP_DECREMENT_TOL`.
+iterations (and, near convergence, the next step); an Anderson extrapolation gets a convex step
+only if its gain's cost is at most the certified bound (the merit test of a safeguarded
+extrapolation: ``info["steps"]["screened"]`` counts the others, the history column ``start_J``
+is the cost of each step's start gain; on the CRM one such step had cost a third of the run
+before it was rejected); the run stops when an accepted step predicts a relative decrease at
+most :data:`STEP_DECREMENT_TOL`.
 """
 
 from __future__ import annotations
@@ -327,8 +331,9 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
     lin_best = st.linearisation(G)
     inherit, converging = None, False
     x, X, mixed = best_theta, point_of(lin_best, G), False
+    start_J = ctx.best.J  # the true cost of the step's start gain x
     nit = 0
-    kinds = {"plain": 0, "anderson": 0, "rejected": 0}
+    kinds = {"plain": 0, "anderson": 0, "rejected": 0, "screened": 0}
     ctx.info["steps"] = kinds
     while True:
         if nit >= max_steps:
@@ -363,12 +368,12 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
             if not cert.ok:
                 ctx.n_violations += 1
                 ctx.max_violation = max(ctx.max_violation, max(cert.riccati_residual, 0.0))
-                _row(ctx, nit, sol, cert, kind, False)
+                _row(ctx, nit, sol, cert, kind, False, start_J)
                 return (Status.UNCERTIFIED, f"convex step {nit}: its certificate failed the "
                         f"Cholesky check ({cert.message}); returning the last certified "
                         "iterate", nit)
         if cert is None or cert.bound > bounds[-1]:
-            _row(ctx, nit, sol, cert, "rejected" if mixed else kind, False)
+            _row(ctx, nit, sol, cert, "rejected" if mixed else kind, False, start_J)
             if not mixed:
                 # a plain step from the last accepted point cannot increase the bound
                 # except by rounding: the bound has reached its floating-point floor
@@ -378,7 +383,7 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
                 return Status.CONVERGED, f"no further decrease after {nit} steps: {why}", nit
             kinds["rejected"] += 1
             mixer.reset()
-            x, mixed = best_theta, False
+            x, mixed, start_J = best_theta, False, ctx.best.J
             X = point_of(lin_best, sd.gain_of(x))
             st.use(lin_best)
             continue
@@ -389,7 +394,7 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
                            J=cert.J, cert=cert, P_phys=sd.P_physical(pt.P)))
         bounds.append(cert.bound)
         lin_best = lin_new
-        _row(ctx, nit, sol, cert, kind, True)
+        _row(ctx, nit, sol, cert, kind, True, start_J)
         if adaptive:
             # a step whose line search left the domain had its minimiser at the domain's
             # boundary: the linearisation gap, not the curvature, limited it
@@ -405,22 +410,28 @@ def _riccati_phase2(ctx: Context, sd: ScaledData, *, linearise: str, accelerate:
             return (Status.CONVERGED, f"bound decreased by at most {ctx.tol:g} (relative) over "
                     f"{ctx.patience} convex steps ({nit} steps: {kinds})", nit)
         if linearise == "certificate":
-            best_theta, x, X, mixed = tx, tx, pt.P, False
+            best_theta, x, X, mixed, start_J = tx, tx, pt.P, False, ctx.best.J
             continue
         nxt = mixer.push(x, tx) if mixer is not None else None
         best_theta = tx
         if nxt is not None:
             lin_mix = st.linearisation(sd.gain_of(nxt))
-            if lin_mix is not None:
-                x, X, mixed = nxt, lin_mix.X, True
+            # the safeguard of the extrapolation (its merit test): a mixed gain whose own
+            # cost is above the bound already certified is not worth a convex step (on the
+            # CRM one such step cost a third of the run, 12 inner iterations, and was
+            # rejected); the plain step from the last iterate runs instead
+            if lin_mix is not None and lin_mix.J * sd.J_scale <= bounds[-1]:
+                x, X, mixed, start_J = nxt, lin_mix.X, True, lin_mix.J * sd.J_scale
                 continue
+            kinds["screened"] += 1
             mixer.reset()
-        x, mixed = best_theta, False
+        x, mixed, start_J = best_theta, False, ctx.best.J
         X = point_of(lin_best, sd.gain_of(x))
         st.use(lin_best)
 
 
-def _row(ctx: Context, nit: int, sol, cert, kind: str, accepted: bool) -> None:
+def _row(ctx: Context, nit: int, sol, cert, kind: str, accepted: bool,
+         start_J: float) -> None:
     best = ctx.best
     pt = sol.point
     row = {
@@ -431,6 +442,9 @@ def _row(ctx: Context, nit: int, sol, cert, kind: str, accepted: bool) -> None:
         "sdp_bound": np.nan, "sdp_J": np.nan,
         "violation": cert.violation if cert is not None else np.nan,
         "accepted": accepted, "kind": kind, "step": "riccati",
+        # the true cost of the gain the step started from (an extrapolated gain's for an
+        # Anderson step, which is tried only if it is at most the certified bound)
+        "start_J": start_J,
         "inner_iterations": sol.inner_iterations, "evaluations": sol.evaluations,
         "decrement": sol.decrement, "feasible": pt.feasible,
         # the Newton decrement relative to the step objective (both in scaled units)

@@ -243,6 +243,11 @@ def multimodel_ilmi(problems, G0, *, weights=None, max_steps: int = 300, tol: fl
     def expired():
         return time_limit is not None and clock() - t0 >= time_limit
 
+    def cost_of(lins):
+        # the weighted true cost of the gain the linearisations were made at (physical)
+        return float(sum(ck * lin.J * b.sd.J_scale
+                         for ck, lin, b in zip(c, lins, blocks, strict=True)))
+
     def linearise(theta):
         lins = []
         for b in blocks:
@@ -257,8 +262,9 @@ def multimodel_ilmi(problems, G0, *, weights=None, max_steps: int = 300, tol: fl
     bound_best = float(np.sum(c * J0)) * (1 + 1e-9)  # the start: its own Lyapunov matrices
     certs_best = None
     x, lins, mixed = theta_best, lins_best, False
+    J_best = start_J = float(np.sum(c * J0))  # weighted true costs: best, step start
     mixer = AndersonMixer(anderson_depth) if accelerate else None
-    rows, bounds, nit = [], [bound_best], 0
+    rows, bounds, nit, screened = [], [bound_best], 0, 0
     status, message = Status.MAX_ITERATIONS, f"convex-step cap {max_steps} reached"
     while nit < max_steps:
         if expired():
@@ -280,7 +286,7 @@ def multimodel_ilmi(problems, G0, *, weights=None, max_steps: int = 300, tol: fl
         bound = float(np.sum(c * [ce.bound for ce in certs])) if ok else np.inf
         accepted = ok and bound <= bounds[-1]
         rows.append({"iteration": nit, "kind": "anderson" if mixed else "plain",
-                     "accepted": accepted, "step_bound": bound,
+                     "accepted": accepted, "step_bound": bound, "start_J": start_J,
                      "bound": bound if accepted else bounds[-1],
                      "J": float(np.sum(c * [ce.J for ce in certs])) if ok else np.nan,
                      "inner_iterations": inner, "start_decrement": dec0,
@@ -291,10 +297,11 @@ def multimodel_ilmi(problems, G0, *, weights=None, max_steps: int = 300, tol: fl
                     f"no further decrease after {nit} steps ({why})")
                 break
             mixer.reset()
-            x, lins, mixed = theta_best, lins_best, False
+            x, lins, mixed, start_J = theta_best, lins_best, False, J_best
             continue
         bounds.append(bound)
         theta_best, certs_best = theta_new, (certs, [pt.P for pt in pts])
+        J_best = rows[-1]["J"]
         lins_best = linearise(theta_best)
         if lins_best is None:
             status, message = Status.CONVERGED, "a point reached its decay margin"
@@ -312,11 +319,16 @@ def multimodel_ilmi(problems, G0, *, weights=None, max_steps: int = 300, tol: fl
         nxt = mixer.push(x, theta_best) if mixer is not None else None
         if nxt is not None:
             lm = linearise(nxt)
-            if lm is not None:
-                x, lins, mixed = nxt, lm, True
+            # the extrapolation's merit test (as in ilmi): a mixed gain whose weighted
+            # cost is above the certified bound gets no convex step
+            if lm is not None and cost_of(lm) <= bounds[-1]:
+                x, lins, mixed, start_J = nxt, lm, True, cost_of(lm)
                 continue
+            screened += 1
             mixer.reset()
-        x, lins, mixed = theta_best, lins_best, False
+        x, lins, mixed, start_J = theta_best, lins_best, False, J_best
+    if screened:
+        message = f"{message}; {screened} extrapolated gains above the bound got no step"
     G = param.gain(theta_best)
     J_points = np.array([cost(pr, G) for pr in problems])
     P_phys, proved, bpts = [], [], []

@@ -621,7 +621,6 @@ def _large_start(ctx: Context, sd: ScaledData, lqr=None) -> Start:
 
 def _continuation_start(ctx: Context, sd: ScaledData) -> Start:
     """The shift continuation of the descent methods (Lyapunov solves only), certified."""
-
     pr = ctx.problem
     theta, init = start_parameters(pr, None, time_limit=ctx.time_left())
     if theta is None:
@@ -904,14 +903,16 @@ def prepare(ctx: Context, *, scaling: bool, G0):
                              f"G0 is off the admissible gain set by {res:.3g} (structure mask "
                              "zeros or the finite-cost condition D11 - D12 G D21 = 0)")
     lqr = None
-    if pr.n > UNSTABLE_LQR_MAX_N and not spectral_abscissa(pr.A) < 0:
+    # above the size the plant's stability decides here, once: Newton-Kleinman or nothing
+    large = pr.n > UNSTABLE_LQR_MAX_N
+    if large and not spectral_abscissa(pr.A) < 0:
         ctx.info["lqr_reason"] = (f"phase 0 skipped: n = {pr.n} > {UNSTABLE_LQR_MAX_N} with an "
                                   "unstable A "
                                   "(no Newton-Kleinman start K = 0, and the QZ of order 2n "
                                   "outlasts a run's budget)")
     else:
         try:
-            lqr = lqr_solution(pr)
+            lqr = lqr_solution(pr, method="newton-kleinman" if large else "auto")
             ctx.info["lqr_method"] = lqr.method
         except (np.linalg.LinAlgError, ValueError) as exc:
             # a failed CARE is not a proof that (A, B) is not stabilisable: a mode on the
@@ -924,7 +925,6 @@ def prepare(ctx: Context, *, scaling: bool, G0):
                        X_lqr=None if lqr is None else lqr.X)
     ctx.info["scaling"] = sd.info
     return sd, lqr
-
 
 
 def sdp_size_stop(ctx: Context, G0, sdp_max_n: int) -> SOFResult | None:
@@ -973,7 +973,6 @@ def start_run(ctx: Context, G0, *, scaling: bool, fallback: bool, cao_max_outer:
     ctx.info["G1"] = ctx.best.G_hat.copy()
     ctx.info["J1"] = ctx.best.J
     return sd, start, None
-
 
 
 def _no_freedom(ctx: Context, sd: ScaledData, G0) -> SOFResult:

@@ -541,6 +541,23 @@ class RiccatiConvexStep:
                      2.0 * np.einsum("ab,jbl,ial->ij", sd.Rinv, VL, V))
         return self._assemble(pt._parts)
 
+    def _tau_moves_solution(self, pt: StepPoint, old: float) -> bool:
+        """Whether ``pt.D`` no longer solves (2) to Newton–Kleinman's tolerance after ``τ``
+        changed from ``old``.
+
+        At ``θ0 = G_c`` the proximal term vanishes and the residual of (2) changes by
+        ``D S_R D (1/τ - 1/old)`` alone: at a tight start ``D`` is at rounding level (its
+        size is that of the Lyapunov solve's rounding amplified by the conditioning) and
+        this change is far below the tolerance, so ``pt`` stands.
+        """
+        sd = self.sd
+        if self.center is None or not np.array_equal(pt.G, self.center):
+            return True
+        DB = pt.D @ sd.B
+        change = np.linalg.norm(DB @ sd.Rinv @ DB.T, 1) * abs(1.0 / self.tau - 1.0 / old)
+        Acl, _ = self.closed_loop(pt.G)
+        return bool(change > NK_RTOL * np.linalg.norm(Acl, 1) * np.linalg.norm(self.X, 1))
+
     def _assemble(self, parts) -> np.ndarray:
         """The Hessian ``τ A + cross + B / τ`` from its parts at ``τ = 1``."""
         A, cross, B = parts
@@ -608,7 +625,7 @@ class RiccatiConvexStep:
             if it == 0 and choose_tau is not None and self.center is not None:
                 old = self.tau
                 self._set_tau(choose_tau(pt._parts))
-                if self.tau != old and np.linalg.norm(pt.D) > 1e-12 * np.linalg.norm(self.X):
+                if self.tau != old and self._tau_moves_solution(pt, old):
                     # D- != 0 at the start (X is not P(θ0)): φ_X depends on τ there
                     pt = self.evaluate(theta0, D0)
                     nev += 1

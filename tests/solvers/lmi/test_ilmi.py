@@ -389,6 +389,23 @@ def test_noise_in_the_measurement_compleib_proved(name):
     assert pf.proved and pf.bound <= res.bound * (1 + 1e-12) and res.bound >= res.J
 
 
+def test_extrapolated_gain_above_the_bound_gets_no_convex_step():
+    """The Anderson safeguard: a step starts from an extrapolated gain only when that
+    gain's true cost is at most the bound already certified (on the aircraft model two
+    extrapolations are worse; each cost a convex step before it was rejected)."""
+    res = lmi_sof.solve(lmi_sof.models.aircraft().sof_problem(), "ilmi")
+    assert res.status == Status.CONVERGED, res.message
+    h = res.history.reset_index(drop=True)
+    before = h["bound"].shift(1)  # the certified bound when the step started
+    mixed = h["kind"].isin(["anderson", "rejected"])
+    assert mixed.sum() >= 5
+    assert np.all(h.loc[mixed, "start_J"] <= before[mixed]), \
+        h.loc[mixed, ["iteration", "kind", "start_J"]].assign(before=before[mixed])
+    # a plain step starts from the last certified gain
+    plain = h["kind"] == "plain"
+    assert np.allclose(h.loc[plain, "start_J"], h["J"].shift(1)[plain], rtol=1e-12)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("model", ["aircraft", "crm"])
 def test_large_models_reach_newton_with_a_proved_certificate(model):

@@ -35,6 +35,20 @@ def test_reaches_the_multipoint_newton_optimum(points):
     assert np.all(np.diff(acc["step_bound"].to_numpy()) <= 0)
 
 
+def test_extrapolated_gain_above_the_bound_gets_no_step(points):
+    """The extrapolation's merit test (as in ilmi): an Anderson gain gets a convex step
+    only if its weighted cost is at most the bound certified before the step (from this
+    start one extrapolation is worse)."""
+    res = multimodel_ilmi(points, G0)
+    assert res.status == Status.CONVERGED, res.message
+    h = res.history
+    before = h["bound"].shift(1, fill_value=np.inf)
+    mixed = h["kind"] == "anderson"
+    assert mixed.sum() >= 3
+    assert np.all(h.loc[mixed, "start_J"] <= before[mixed])
+    assert "got no step" in res.message
+
+
 def test_one_point_is_the_ilmi_optimum(points):
     one = multimodel_ilmi(points[:1], G0)
     ref = lmi_sof.solve(points[0], "ilmi", G0=G0)

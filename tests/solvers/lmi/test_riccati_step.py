@@ -203,3 +203,21 @@ def test_derivatives_at_an_axis_mode_use_the_schur_form(monkeypatch):
     np.testing.assert_array_equal(g, g_ref)
     np.testing.assert_array_equal(H, H_ref)
     assert np.all(np.isfinite(g)) and np.all(np.isfinite(H))
+
+
+def test_a_tau_chosen_at_the_start_re_solves_an_untight_start():
+    """``choose_tau`` at a start where ``X`` is not ``P(θ0)`` (``D- != 0``): ``φ_X`` depends
+    on ``τ`` there, so the first inner step is that of the step built with the chosen ``τ``."""
+    sd, G, _ = _setup(5, 2, 2, 2, 0.7)
+    X = 1.5 * sd.inflated_lyapunov(G, 1e-8)  # far from tight: D- is of the size of X
+    theta = sd.theta_of(G)
+    chosen = RiccatiConvexStep(sd, eps=1e-10)
+    chosen.set_point(X, center=G, tau=1.0)
+    a = chosen.minimise(theta, maxit=1, choose_tau=lambda parts: 4.0)
+    fixed = RiccatiConvexStep(sd, eps=1e-10)
+    fixed.set_point(X, center=G, tau=4.0)
+    b = fixed.minimise(theta, maxit=1)
+    assert a.tau == b.tau == 4.0
+    assert np.linalg.norm(a.point.D) > 0.1 * np.linalg.norm(X)
+    assert a.point.phi == pytest.approx(b.point.phi, rel=1e-12)
+    np.testing.assert_allclose(a.point.theta, b.point.theta, rtol=1e-9, atol=1e-12)
